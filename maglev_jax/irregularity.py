@@ -20,7 +20,11 @@ keys), for the spectra of :mod:`maglev_jax.spectra`:
 * :func:`spectral_profile`: spectral representation (random phases and one
   random wavenumber per bin) for any :class:`~maglev_jax.spectra.PSD`;
 * :func:`filter_profile`: exact discretisation of the first-order filter of
-  eq. 12 (:class:`~maglev_jax.spectra.FilterPSD`).
+  eq. 12 (:class:`~maglev_jax.spectra.FilterPSD`);
+* :func:`periodic_profile`: spectral representation on the harmonics of a
+  period ``P`` (random phases, fixed wavenumbers ``2π m/P``), a
+  :class:`PeriodicProfile` that can be sampled on any grid of spacing ``P/N``
+  exactly by one inverse real FFT (the fast engine's profiles).
 """
 
 from __future__ import annotations
@@ -45,6 +49,8 @@ __all__ = [
     "sample_profile",
     "filter_profile",
     "grid_size",
+    "PeriodicProfile",
+    "periodic_profile",
 ]
 
 
@@ -249,12 +255,13 @@ def _cosine_sum_on_grid(profile: CosineSum, x0, dx, n: int):
     a, om, ph = profile.amplitudes, profile.wavenumbers, profile.phases
     xb = x0 + dx * m_size * jnp.arange(b_size, dtype=float)
     arg = xb[:, None] * om + ph
-    c = a * jax.lax.complex(jnp.cos(arg), jnp.sin(arg))  # (B, K)
+    cr, ci = a * jnp.cos(arg), a * jnp.sin(arg)  # (B, K): real and imaginary parts of c
     xm = dx * jnp.arange(m_size, dtype=float)
     arg_m = om[:, None] * xm
-    e = jax.lax.complex(jnp.cos(arg_m), jnp.sin(arg_m))  # (K, M)
-    h = jnp.real(c @ e).reshape(-1)[:n]
-    dh = -jnp.imag((c * om) @ e).reshape(-1)[:n]
+    er, ei = jnp.cos(arg_m), jnp.sin(arg_m)  # (K, M)
+    # real matrix products (complex ones are far slower on CPU)
+    h = (cr @ er - ci @ ei).reshape(-1)[:n]
+    dh = -((cr * om) @ ei + (ci * om) @ er).reshape(-1)[:n]
     return h, dh
 
 
@@ -342,3 +349,120 @@ def filter_profile(key, psd: FilterPSD, x0, length, dx) -> LinearProfile:
     _, rest = jax.lax.scan(step, h0, xi[1:])
     h = jnp.concatenate([h0[None], rest])
     return LinearProfile(x0=jnp.asarray(x0, float), dx=dx_a, h=h)
+
+
+# ---------------------------------------------------------------------------
+# Periodic spectral representation (sampled exactly by FFT)
+# ---------------------------------------------------------------------------
+
+
+class PeriodicProfile(Irregularity):
+    r"""``h(x) = Σ_m Re(c_m e^{i Ω_m x})`` on the harmonics ``Ω_m = 2π m/P``,
+    ``m = m0 … m0 + n − 1``: smooth, exactly differentiable, periodic with period
+    ``P``.
+
+    Calling it sums the components (exact at any ``x``); :meth:`on_grid` gives
+    the same values on a grid of spacing ``P/N`` by one inverse real FFT of size
+    ``N`` (``h`` and ``h'`` together cost ``O(N log N)`` instead of ``O(n N)``).
+
+    Fields:
+        coef_re, coef_im: real and imaginary parts of ``c_m`` (m), ``(n,)``.
+        period: ``P`` (m), static.
+        m0: first harmonic, static.
+    """
+
+    coef_re: jax.Array
+    coef_im: jax.Array
+    period: float = eqx.field(static=True)
+    m0: int = eqx.field(static=True)
+
+    def wavenumbers(self) -> np.ndarray:
+        """``Ω_m = 2π m/P`` (rad/m), static."""
+        n = self.coef_re.shape[-1]
+        return 2 * np.pi * (self.m0 + np.arange(n, dtype=float)) / self.period
+
+    def __call__(self, x):
+        x = jnp.asarray(x, float)
+        om = jnp.asarray(self.wavenumbers())
+        arg = x[..., None] * om
+        c, s = jnp.cos(arg), jnp.sin(arg)
+        h = jnp.sum(self.coef_re * c - self.coef_im * s, -1)
+        dh = -jnp.sum(om * (self.coef_re * s + self.coef_im * c), -1)
+        return h, dh
+
+    def on_grid(self, x0, n_fft: int, n: int | None = None):
+        """``h``, ``h'`` at ``x0 + j P/n_fft``, ``j < n`` (default ``n_fft``), by
+        inverse real FFTs.
+
+        Arguments:
+            x0: first point (m); may be traced.
+            n_fft: points per period (static); needs ``n_fft/2 > m0 + n − 1`` (the
+                grid resolves the shortest wave).
+            n: number of points returned (≤ ``n_fft``).
+
+        Returns:
+            ``(h, h')``, each ``(n,)``.
+        """
+        n_c = self.coef_re.shape[-1]
+        m_hi = self.m0 + n_c - 1
+        if not (2 * m_hi < n_fft):
+            raise ValueError(f"on_grid: n_fft = {n_fft} does not resolve harmonic {m_hi} (needs n_fft > {2 * m_hi})")
+        n = n_fft if n is None else n
+        om = self.wavenumbers()
+        if is_concrete(x0):  # static shift: phase factors as constants, no trigonometry at run time
+            ph = om * float(np.asarray(x0))
+            cos_ph, sin_ph = jnp.asarray(np.cos(ph)), jnp.asarray(np.sin(ph))
+        else:
+            ph = jnp.asarray(om) * jnp.asarray(x0, float)
+            cos_ph, sin_ph = jnp.cos(ph), jnp.sin(ph)
+        cr = self.coef_re * cos_ph - self.coef_im * sin_ph
+        ci = self.coef_re * sin_ph + self.coef_im * cos_ph
+        c = jax.lax.complex(cr, ci)
+        pad = (self.m0, n_fft // 2 + 1 - (m_hi + 1))
+        spec_h = jnp.pad(c, pad)
+        spec_d = jnp.pad(1j * jnp.asarray(om) * c, pad)
+        scale = n_fft / 2.0
+        h = jnp.fft.irfft(spec_h, n=n_fft) * scale
+        dh = jnp.fft.irfft(spec_d, n=n_fft) * scale
+        return h[:n], dh[:n]
+
+
+def periodic_profile(key, psd: PSD, period: float) -> PeriodicProfile:
+    r"""Random profile with the target PSD on the harmonics of ``period``.
+
+    The harmonics ``Ω_m = 2π m/P`` inside the band ``[Ω_min, Ω_max]`` each take
+    the power of their bin ``[Ω_m − ΔΩ/2, Ω_m + ΔΩ/2] ∩ band`` (``ΔΩ = 2π/P``):
+
+        c_m = a_m e^{i φ_m},   a_m = sqrt(2 ∫_bin S dΩ),   φ_m ~ U(0, 2π),
+
+    so the variance ``Σ a_m²/2`` is the band's exactly and the expected PSD is
+    ``S`` averaged over each bin. The profile repeats with period ``P``: choose
+    ``P`` longer than the stretch of track a run sees.
+
+    Arguments:
+        key: a ``jax.random`` key.
+        psd: the target :class:`~maglev_jax.spectra.PSD` (concrete band).
+        period: ``P`` (m), concrete.
+
+    Returns:
+        A :class:`PeriodicProfile`.
+    """
+    check_positive("roughness.period", period)
+    with jax.ensure_compile_time_eval():
+        band = psd.band()
+    if not is_concrete(band):
+        raise ValueError("periodic_profile: the PSD's band must be concrete (it sets the harmonics)")
+    lo, hi = (float(np.asarray(v)) for v in band)
+    P = float(period)
+    d_om = 2 * math.pi / P
+    m_lo = max(1, int(math.ceil(lo / d_om - 0.5)))
+    m_hi = int(math.floor(hi / d_om + 0.5))
+    if m_hi < m_lo:
+        raise ValueError(f"roughness.period = {P:g} m is too short for the band (no harmonic inside it)")
+    m = np.arange(m_lo, m_hi + 1, dtype=float)
+    a = np.maximum((m - 0.5) * d_om, lo)
+    b = np.minimum((m + 0.5) * d_om, hi)
+    power = jnp.maximum(psd.band_integral(jnp.asarray(a), jnp.asarray(b)), 0.0)
+    amp = jnp.sqrt(2.0 * power)
+    phase = jax.random.uniform(key, (m.size,), dtype=float, minval=0.0, maxval=2 * jnp.pi)
+    return PeriodicProfile(coef_re=amp * jnp.cos(phase), coef_im=amp * jnp.sin(phase), period=P, m0=m_lo)
