@@ -20,8 +20,16 @@ def is_concrete(value) -> bool:
     return not any(isinstance(leaf, jax.core.Tracer) for leaf in leaves)
 
 
+def _not_a_number(value) -> bool:
+    """A string, bytes, ``None`` or a bool, also inside (nested) lists and tuples:
+    numpy would turn a bool into 0/1, so it is refused explicitly."""
+    if isinstance(value, (list, tuple)):
+        return any(_not_a_number(v) for v in value)
+    return isinstance(value, (str, bytes, bool, np.bool_, dict)) or value is None
+
+
 def _as_array(name: str, value) -> np.ndarray:
-    if isinstance(value, (str, bytes)) or value is None or isinstance(value, bool):
+    if _not_a_number(value):
         raise TypeError(f"{name} must be a number, got {value!r}")
     try:
         arr = np.asarray(value, dtype=float)
@@ -83,3 +91,26 @@ def check_length(name: str, value: Sequence, n: int, what: str):
     if np.ndim(value) != 1 or len(value) != n:
         raise ValueError(f"{name} must have {n} entries ({what}), got {np.shape(value)}")
     return value
+
+
+def check_finite(name: str, value):
+    """Raise ``ValueError`` unless every element of ``value`` is finite (concrete values only)."""
+    if not is_concrete(value):
+        return value
+    arr = _as_array(name, value)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {_describe(arr)}")
+    return value
+
+
+def check_same_shape(names: Sequence[str], values: Sequence, min_last: int = 1):
+    """Raise ``ValueError`` unless all ``values`` share one shape with at least
+    ``min_last`` entries along the last axis (shapes are static: safe under tracing)."""
+    shapes = [np.shape(v) for v in values]
+    if any(s != shapes[0] for s in shapes):
+        listed = ", ".join(f"{n} {s}" for n, s in zip(names, shapes))
+        raise ValueError(f"{', '.join(names)} must have the same shape, got {listed}")
+    if len(shapes[0]) == 0 or shapes[0][-1] < min_last:
+        raise ValueError(f"{names[0]} must have at least {min_last} entries along its last axis, got shape "
+                         f"{shapes[0]}")
+    return values

@@ -480,7 +480,10 @@ def multi_span(span_lengths, elastic_modulus, second_moment, mass_per_length, da
         span_lengths: sequence of N span lengths (m). The first one is the traced
             reference length; the ratios of the others to it are static.
     """
-    lengths = np.asarray(span_lengths, dtype=float).ravel()
+    if np.ndim(span_lengths) > 1:
+        raise ValueError(f"guideway.span_length must be a 1-D list of span lengths (m), got shape "
+                         f"{np.shape(span_lengths)}")
+    lengths = np.asarray(check_positive("guideway.span_length", np.atleast_1d(span_lengths)), dtype=float)
     if lengths.size < 1:
         raise ValueError("guideway.span_length must list at least one span")
     n_modes = _check_common(lengths, elastic_modulus, second_moment, mass_per_length, damping_ratio, n_modes)
@@ -506,8 +509,11 @@ def make_guideway(n_spans=2, span_length=24.768, elastic_modulus=35.6841e9, seco
         otherwise :func:`multi_span` (equal spans keep ``span_length`` traced).
     """
     n_spans = check_int("guideway.n_spans", n_spans, 1, 64)
+    if np.ndim(span_length) > 1:
+        raise ValueError(f"guideway.span_length must be one number or a 1-D list of n_spans lengths (m), got "
+                         f"shape {np.shape(span_length)}")
     if np.ndim(span_length) > 0:
-        lengths = np.asarray(span_length, dtype=float).ravel()
+        lengths = np.asarray(check_positive("guideway.span_length", span_length), dtype=float).ravel()
         if lengths.size != n_spans:
             raise ValueError(
                 f"guideway.span_length lists {lengths.size} spans but guideway.n_spans = {n_spans}; "

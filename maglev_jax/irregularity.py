@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_int, check_positive, is_concrete
+from ._checks import check_finite, check_int, check_positive, check_same_shape, is_concrete
 from .spectra import PSD, FilterPSD
 
 __all__ = [
@@ -75,6 +75,13 @@ class CosineSum(Irregularity):
     amplitudes: jax.Array
     wavenumbers: jax.Array
     phases: jax.Array
+
+    def __check_init__(self):
+        names = ("irregularity.amplitudes", "irregularity.wavenumbers", "irregularity.phases")
+        values = (self.amplitudes, self.wavenumbers, self.phases)
+        check_same_shape(names, values)
+        for n, v in zip(names, values):
+            check_finite(n, v)
 
     def __call__(self, x):
         x = jnp.asarray(x, float)
@@ -175,6 +182,15 @@ def _locate(x, x0, dx, n):
     return i, s, inside
 
 
+def _check_grid(x0, dx, names, samples):
+    """Finite ``x0``, positive ``dx``, and samples of one shape with >= 2 points."""
+    check_finite("irregularity.x0", x0)
+    check_positive("irregularity.dx", dx)
+    check_same_shape(names, samples, min_last=2)
+    for n, v in zip(names, samples):
+        check_finite(n, v)
+
+
 class HermiteProfile(Irregularity):
     r"""Cubic Hermite interpolation of ``h`` and ``h'`` sampled on ``x_j = x0 + j dx``.
 
@@ -198,6 +214,9 @@ class HermiteProfile(Irregularity):
     dx: jax.Array
     h: jax.Array
     dh: jax.Array
+
+    def __check_init__(self):
+        _check_grid(self.x0, self.dx, ("irregularity.h", "irregularity.dh"), (self.h, self.dh))
 
     def __call__(self, x):
         n = self.h.shape[-1]
@@ -227,6 +246,9 @@ class LinearProfile(Irregularity):
     x0: jax.Array
     dx: jax.Array
     h: jax.Array
+
+    def __check_init__(self):
+        _check_grid(self.x0, self.dx, ("irregularity.h",), (self.h,))
 
     def __call__(self, x):
         n = self.h.shape[-1]

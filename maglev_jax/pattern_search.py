@@ -54,13 +54,21 @@ class PatternSearchResult:
 
 
 def _as_vector(name: str, value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name} must be a 1-D array of numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a 1-D array of numbers, got {value!r}") from None
     if arr.ndim == 0:
         arr = arr.reshape(1)
     if arr.ndim != 1:
         raise ValueError(f"{name} must be a 1-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+    if arr.size == 0:
+        raise ValueError(f"{name} must have at least one entry")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"{name} must be finite, got {name}[{bad[0]}] = {arr[bad[0]]}")
     return arr
 
 
@@ -74,7 +82,9 @@ def _check_positive(name: str, value: float) -> float:
 def _check_count(name: str, value, default: int) -> int:
     if value is None:
         return default
-    if isinstance(value, bool) or int(value) != value or int(value) < 1:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name} must be a positive integer, got {value!r}")
+    if not np.isfinite(value) or int(value) != value or int(value) < 1:
         raise ValueError(f"{name} must be a positive integer, got {value}")
     return int(value)
 
@@ -145,6 +155,7 @@ def pattern_search(
         iteration and evaluation counts, the stopping message and the history.
 
     Raises:
+        TypeError: ``fun`` not callable, non-numeric bounds or budgets.
         ValueError: on mismatched shapes, ``lower >= upper``, ``x0`` outside the
             box, non-positive tolerances or factors, bad budgets, or a
             non-finite ``fun(x0)``; the message names the offending parameter.
@@ -156,10 +167,18 @@ def pattern_search(
         raise ValueError(f"lower and upper must have the same shape, got {lower.shape} and {upper.shape}")
     if x0.shape != lower.shape:
         raise ValueError(f"x0 must have the same shape as lower and upper, got {x0.shape} and {lower.shape}")
-    if not np.all(lower < upper):
-        raise ValueError("lower must be strictly less than upper element-wise")
-    if not np.all((x0 >= lower) & (x0 <= upper)):
-        raise ValueError("x0 must lie inside [lower, upper]")
+    if not callable(fun):
+        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+    bad = np.flatnonzero(~(lower < upper))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"lower must be strictly less than upper element-wise, got lower[{i}] = {lower[i]} "
+                         f">= upper[{i}] = {upper[i]}")
+    bad = np.flatnonzero(~((x0 >= lower) & (x0 <= upper)))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"x0 must lie inside [lower, upper], got x0[{i}] = {x0[i]} outside "
+                         f"[{lower[i]}, {upper[i]}]")
     initial_mesh_size = _check_positive("initial_mesh_size", initial_mesh_size)
     expansion = _check_positive("expansion", expansion)
     if expansion < 1.0:

@@ -82,7 +82,14 @@ GERMAN_A_HIGH = 1.080e-6  # m·rad
 
 
 def _as_float(value):
-    return jnp.asarray(value, float)
+    """Field converter: a float array, or the value unchanged when it is not a number
+    (a string, a bool, ``None``), for ``__check_init__`` to refuse by name."""
+    if isinstance(value, (bool, np.bool_, str, bytes)) or value is None:
+        return value
+    try:
+        return jnp.asarray(value, float)
+    except (TypeError, ValueError):
+        return value
 
 
 def _atan_diff(b, a, c):

@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_int, check_positive, is_concrete
+from ._checks import _as_array, check_int, check_positive, is_concrete
 
 __all__ = [
     "G",
@@ -112,12 +112,18 @@ class MovingForces(eqx.Module):
     offsets: jax.Array
 
     def __init__(self, loads, offsets=None):
+        if is_concrete((loads, offsets)):
+            _as_array("vehicle.loads", loads)
+            if offsets is not None:
+                _as_array("vehicle.offsets", offsets)
         loads = jnp.atleast_1d(jnp.asarray(loads, float))
         offsets = jnp.zeros_like(loads) if offsets is None else jnp.atleast_1d(jnp.asarray(offsets, float))
         if is_concrete((loads, offsets)):
             if loads.size == 0:
                 raise ValueError("vehicle.loads must list at least one force (N)")
-            if loads.ndim != 1 or offsets.shape != loads.shape:
+            if loads.ndim != 1:
+                raise ValueError(f"vehicle.loads must be a 1-D list of forces (N), got shape {loads.shape}")
+            if offsets.shape != loads.shape:
                 raise ValueError(
                     f"vehicle.offsets must have one entry per load ({loads.shape[0]}), got {offsets.shape[0]}"
                 )
@@ -228,6 +234,10 @@ class MaglevCar(eqx.Module):
 
     def __init__(self, length, car_mass, pitch_inertia, frame_mass_total, suspension, n_cars=1, car_spacing=None):
         self.n_cars = check_int("vehicle.n_cars", n_cars, 1, 64)
+        for name, value in (("length", length), ("car_mass", car_mass), ("pitch_inertia", pitch_inertia),
+                            ("frame_mass_total", frame_mass_total), ("car_spacing", car_spacing)):
+            if value is not None or name != "car_spacing":
+                check_positive(f"vehicle.{name}", value)
         self.length = jnp.asarray(length, float)
         self.car_mass = jnp.asarray(car_mass, float)
         self.pitch_inertia = jnp.asarray(pitch_inertia, float)
