@@ -60,6 +60,9 @@ class SolverConfig(eqx.Module):
     adjoint: str = eqx.field(static=True, default="reverse")
 
     def __check_init__(self):
+        for name in ("method", "adjoint"):
+            if not isinstance(getattr(self, name), str):
+                raise TypeError(f"solver.{name} must be a string, got {getattr(self, name)!r}")
         if self.method not in _SOLVERS:
             raise ValueError(f"solver.method must be one of {sorted(_SOLVERS)}, got {self.method!r}")
         check_range("solver.rtol", self.rtol, 0.0, 1.0, low_open=True)
@@ -135,6 +138,23 @@ def window(guideway, vehicle, speed, tail_s=0.5):
     return sys.crossing_time() + tail_s
 
 
+def _check_types(guideway, vehicle, irregularity, solver):
+    from .guideway import AbstractGuideway
+    from .irregularity import Irregularity
+    from .vehicle import MaglevCar, MovingForces, SprungMass, VehicleSystem
+
+    if not isinstance(guideway, AbstractGuideway):
+        raise TypeError(f"guideway must be a maglev_jax guideway (ModalBeam or RigidGuideway), got "
+                        f"{type(guideway).__name__}")
+    if not isinstance(vehicle, (MaglevCar, SprungMass, MovingForces, VehicleSystem)):
+        raise TypeError(f"vehicle must be a MaglevCar, SprungMass, MovingForces or VehicleSystem, got "
+                        f"{type(vehicle).__name__}")
+    if irregularity is not None and not isinstance(irregularity, Irregularity):
+        raise TypeError(f"irregularity must be a maglev_jax Irregularity (or None), got {type(irregularity).__name__}")
+    if not isinstance(solver, SolverConfig):
+        raise TypeError(f"solver must be a SolverConfig (or None), got {type(solver).__name__}")
+
+
 def _check_inputs(speed, tail_s, probes, guideway):
     check_positive("simulation.speed", speed)
     check_positive("simulation.tail_s", tail_s, allow_zero=True)
@@ -165,9 +185,25 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
 
     Returns:
         :class:`~maglev_jax.response.Response`.
+
+    Raises:
+        ValueError, TypeError: bad input (the message names the parameter).
+        SolverError: the solver failed (concrete inputs only; under ``jax.jit``
+            read ``Response.success`` or call :func:`ensure_success`).
+
+    Warns:
+        ResolutionWarning: the mode count, fixed step or saved instants are too
+            coarse for the speed (concrete inputs only; see
+            :mod:`maglev_jax.resolution`).
     """
     solver = SolverConfig() if solver is None else solver
+    _check_types(guideway, vehicle, irregularity, solver)
     _check_inputs(speed, tail_s, probes, guideway)
+    if is_concrete((guideway, vehicle, speed, tail_s, irregularity)):
+        from .resolution import check_resolution
+
+        check_resolution(guideway, vehicle, speed, solver=solver, tail_s=tail_s, irregularity=irregularity,
+                         stacklevel=2)
     sys = CoupledSystem(guideway, vehicle, speed, irregularity)
     probes = guideway.midspans() if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
     t1 = sys.crossing_time() + tail_s
