@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import numpy as np
 
 from .metrics import peaks_g, ride_index
@@ -61,22 +58,24 @@ def simulation_summary(response, guideway, vehicle_type: str, default_probes: bo
     return out
 
 
-def save_response(response, out_dir, summary: dict | None = None, config_toml: str | None = None):
+def save_response(response, out_dir, summary: dict | None = None, config_toml: str | None = None,
+                  metadata: dict | None = None):
     """Write ``response.npz`` (all time histories), ``summary.json`` and
-    ``params.toml`` (the full parameter set) into ``out_dir``.
+    ``params.toml`` (the full parameter set) into ``out_dir``, each atomically
+    (write-then-rename). ``metadata`` (see :func:`maglev_jax._io.run_metadata`)
+    is stored in the npz as the JSON string ``metadata``; non-finite numbers in
+    the summary are written as ``null``.
 
     Returns:
         The list of written paths.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from ._io import atomic_savez, atomic_write_json, atomic_write_text, prepare_out_dir
+
+    out = prepare_out_dir(out_dir)
     arrays = {k: np.asarray(v) for k, v in vars(response).items()}
-    paths = [out / "response.npz"]
-    np.savez_compressed(paths[0], **arrays)
+    paths = [atomic_savez(out / "response.npz", metadata=metadata, compressed=True, **arrays)]
     if summary is not None:
-        paths.append(out / "summary.json")
-        paths[-1].write_text(json.dumps(summary, indent=2) + "\n")
+        paths.append(atomic_write_json(out / "summary.json", summary))
     if config_toml is not None:
-        paths.append(out / "params.toml")
-        paths[-1].write_text(config_toml)
+        paths.append(atomic_write_text(out / "params.toml", config_toml))
     return paths
