@@ -58,6 +58,7 @@ from .presets import (  # noqa: E402
     paper_suspension,
     yang_yau_case,
 )
+from .resolution import ResolutionWarning, check_resolution  # noqa: E402
 from .response import Response, grid_max, static_envelope  # noqa: E402
 from .solve import SolverConfig, SolverError, ensure_success, simulate, window  # noqa: E402
 from .vehicle import G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space  # noqa: E402
@@ -69,9 +70,9 @@ __all__ = [
     "comfort",
     "Config", "CosineSum", "CoupledSystem", "DEFAULTS", "FilterPSD", "G", "GermanPSD", "HermiteProfile",
     "Irregularity", "LinearProfile", "MaglevCar", "ModalBeam", "MonteCarloResult", "MovingForces", "PowerLaw",
-    "ProfileGenerator", "Response", "RigidGuideway", "Smooth", "SolverConfig", "SolverError", "SprungMass",
+    "ProfileGenerator", "ResolutionWarning", "Response", "RigidGuideway", "Smooth", "SolverConfig", "SolverError", "SprungMass",
     "Suspension", "TABLE1_GUIDEWAY", "TABLE2_VEHICLE", "TABLE4_BOUNDS", "TABLE5_INITIAL", "TABLE5_OPTIMIZED",
-    "VehicleSystem", "body_accel_psd", "body_accel_rms", "body_accel_transfer", "ensure_success",
+    "VehicleSystem", "body_accel_psd", "body_accel_rms", "body_accel_transfer", "check_resolution", "ensure_success",
     "filter_profile", "grid_max", "load_config", "make_guideway", "make_psd", "multi_span", "paper_car",
     "paper_guideway", "paper_suspension", "peak_abs", "peaks_g", "ride_index", "rms", "run_metrics",
     "run_study", "sample_profile", "simple_beam_influence", "simulate", "single_span", "spectra",
