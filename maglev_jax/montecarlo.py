@@ -29,6 +29,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._checks import check_finite, check_int, check_positive
 from .irregularity import Smooth, filter_profile, sample_profile, spectral_profile
 from .metrics import ride_metrics
 from .solve import SolverConfig, simulate
@@ -62,6 +63,16 @@ class ProfileGenerator(eqx.Module):
     dx: float = eqx.field(static=True)
     n_components: int = eqx.field(static=True)
 
+    def __check_init__(self):
+        from .spectra import PSD
+
+        if self.psd is not None and not isinstance(self.psd, PSD):
+            raise TypeError(f"generator.psd must be a maglev_jax.spectra PSD or None, got {type(self.psd).__name__}")
+        check_finite("generator.x0", self.x0)
+        check_positive("generator.length", self.length)
+        check_positive("generator.dx", self.dx)
+        check_int("generator.n_components", self.n_components, 1)
+
     def __call__(self, key):
         """The profile (an :class:`~maglev_jax.irregularity.Irregularity`) for ``key``."""
         if self.psd is None:
@@ -75,6 +86,8 @@ class ProfileGenerator(eqx.Module):
     def covering(psd, guideway, vehicle, max_speed, tail_s, dx=None, n_components=None):
         """A generator whose stretch covers every contact over the whole window at
         speeds up to ``max_speed`` (m/s)."""
+        check_positive("max_speed", max_speed)
+        check_positive("tail_s", tail_s, allow_zero=True)
         sys = assemble(vehicle)
         d_max = float(np.max(np.asarray(sys.offsets)))
         x0 = -d_max - 1.0
@@ -166,8 +179,10 @@ def _batched(fn, n_dev):
 
 
 def summarize(runs: dict, speeds, probe_names):
-    """Mean, std, 5/50/95th percentiles per speed over the successful runs, and
-    the number of failed runs (solver failure or a non-finite metric)."""
+    """Mean, std, 5/50/95th percentiles per speed over the successful runs, the
+    number of failed runs (solver failure or a non-finite metric) and their
+    realization indices (``failed_realizations``). A statistic with no successful
+    run is ``None``: no NaN or inf reaches the statistics."""
     out = []
     ok_all = runs["success"].astype(bool)
     for s, V in enumerate(np.asarray(speeds)):
@@ -176,7 +191,8 @@ def summarize(runs: dict, speeds, probe_names):
             v = runs[m][s]
             finite &= np.isfinite(v) | np.all(np.isnan(v))  # all-NaN: the vehicle has no body
         ok = ok_all[s] & finite
-        entry = {"speed_m_s": float(V), "n_runs": int(ok.size), "n_failed": int(np.sum(~ok))}
+        entry = {"speed_m_s": float(V), "n_runs": int(ok.size), "n_failed": int(np.sum(~ok)),
+                 "failed_realizations": [int(r) for r in np.flatnonzero(~ok)]}
 
         def stat(v):
             v = np.asarray(v)[ok]
@@ -191,6 +207,27 @@ def summarize(runs: dict, speeds, probe_names):
             entry[m] = stat(runs[m][s])
         out.append(entry)
     return out
+
+
+def _check_speeds(speeds, name="speeds"):
+    """Speeds as a 1-D float array, each finite and > 0, at least one."""
+    arr = np.atleast_1d(np.asarray(check_positive(name, speeds), float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must list at least one speed (m/s) in a 1-D list, got shape {arr.shape}")
+    return arr
+
+
+def _warn_resolution(guideway, vehicle, speeds, generator, tail_s, solver):
+    """:func:`~maglev_jax.resolution.check_resolution` at the fastest speed, with the
+    shortest wavelength the generator produces."""
+    from .resolution import check_resolution
+
+    lam = None
+    if generator.psd is not None:
+        lam = 2 * float(generator.dx) if isinstance(generator.psd, FilterPSD) else \
+            max(float(np.asarray(generator.psd.wavelength_min)), 2 * float(generator.dx))
+    check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s, wavelength_min=lam,
+                     stacklevel=3)
 
 
 def run_study(guideway, vehicle, speeds, n_realizations: int, generator: ProfileGenerator, *, seed: int = 0,
@@ -226,12 +263,14 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
 
     from . import __version__
 
-    speeds = np.atleast_1d(np.asarray(speeds, float))
-    if n_realizations < 1:
-        raise ValueError(f"realizations must be an integer >= 1, got {n_realizations}")
-    if chunk_size < 1:
-        raise ValueError(f"chunk_size must be an integer >= 1, got {chunk_size}")
-    n_dev = len(jax.devices()) if n_devices is None else int(n_devices)
+    speeds = _check_speeds(speeds)
+    n_realizations = check_int("realizations", n_realizations, 1)
+    chunk_size = check_int("chunk_size", chunk_size, 1)
+    seed = check_int("seed", seed, 0)
+    if not isinstance(generator, ProfileGenerator):
+        raise TypeError(f"generator must be a ProfileGenerator, got {type(generator).__name__}")
+    n_dev = len(jax.devices()) if n_devices is None else check_int("n_devices", n_devices, 1, len(jax.devices()))
+    _warn_resolution(guideway, vehicle, speeds, generator, tail_s, solver)
     chunk_size = int(math.ceil(chunk_size / n_dev) * n_dev)
     ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds],
              "n_realizations": int(n_realizations), "seed": int(seed), "chunk_size": chunk_size,
@@ -250,9 +289,13 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
                 raise ValueError(f"--out {str(out)!r} holds a different study (parameters, speeds, realizations, "
                                  "seed or chunk size differ); choose another directory")
         else:
+            from ._io import run_metadata
+
+            meta = run_metadata(seed=seed, command="run_study")
             _atomic_write_text(meta_path, json.dumps({
                 "identity": ident, "maglev_jax_version": __version__, "jax_version": jax.__version__,
-                "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}, indent=2))
+                "diffrax_version": meta["diffrax_version"], "created": meta["created"], "metadata": meta},
+                indent=2))
     elif resume:
         raise ValueError("resume needs an output directory (--out DIR)")
 
