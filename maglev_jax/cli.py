@@ -1,7 +1,12 @@
 """Command-line interface: ``maglev-jax <command> [options]``.
 
-Every error in the input (flags, parameter file) prints one line on stderr
-and exits with code 2; nothing prints a traceback for bad input.
+Every error in the input (flags, parameter file, an unusable ``--out``) prints
+one line on stderr and exits with code 2; nothing prints a traceback for bad
+input. A solver failure exits with code 1 (a sweep still writes the speeds that
+finished, with ``null`` for the failed ones); an interrupted run exits with 130.
+A :class:`~maglev_jax.resolution.ResolutionWarning` prints one line
+``maglev-jax: warning: ...`` on stderr and the run goes on. Every file written
+carries the provenance of :func:`maglev_jax._io.run_metadata`.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ import argparse
 import json
 import sys
 import time
+import warnings
 
 from .solve import SolverError
 
@@ -60,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spans", default=None, metavar="LIST", help="span counts, e.g. 1,2 (default: guideway.n_spans)")
     p.add_argument("--speeds", default="25:150:5", metavar="SPEC",
                    help="start:stop:step or a comma-separated list in m/s (default 25:150:5)")
+    p.add_argument("--chunk-size", type=int, default=8, metavar="C",
+                   help="speeds per batched call and per saved progress file (8)")
+    p.add_argument("--resume", action="store_true", help="continue the sweep found in --out")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
@@ -81,6 +90,23 @@ def _load(args, **overrides):
     return cfg
 
 
+def _prepare_out(args):
+    """Create ``--out`` before any work, so an unusable directory fails at once (exit 2)."""
+    if getattr(args, "out", None):
+        from ._io import prepare_out_dir
+
+        try:
+            prepare_out_dir(args.out)
+        except ValueError as e:
+            raise InputError(str(e)) from None
+
+
+def _metadata(cfg, command, seed=None, **extra):
+    from ._io import run_metadata
+
+    return run_metadata(parameters=cfg.data, seed=seed, command=f"maglev-jax {command}", **extra)
+
+
 def cmd_simulate(args) -> int:
     import jax
 
@@ -88,13 +114,20 @@ def cmd_simulate(args) -> int:
     from .solve import ensure_success, simulate
     from .summary import probe_names, save_response, simulation_summary
 
+    from ._io import dumps_json
+    from .resolution import check_resolution
+
     cfg = _load(args, guideway__n_spans=args.spans, simulation__speed=args.speed, guideway__n_modes=args.modes)
+    _prepare_out(args)
     guideway, vehicle = cfg.build()
     solver = cfg.solver()
     t0 = time.perf_counter()
     profile = None
+    seed = None
     if cfg.rough:  # realization 0 of roughness.seed, the same profile as a Monte Carlo run's first
-        profile = cfg.profile_generator()(jax.random.fold_in(jax.random.PRNGKey(cfg.data["roughness"]["seed"]), 0))
+        seed = cfg.data["roughness"]["seed"]
+        profile = cfg.profile_generator()(jax.random.fold_in(jax.random.PRNGKey(seed), 0))
+    check_resolution(guideway, vehicle, cfg.speed, solver=solver, tail_s=cfg.tail_s, irregularity=profile)
     run = jax.jit(lambda g, v, V, tail, prof: simulate(g, v, V, tail_s=tail, probes=cfg.probes, solver=solver,
                                                       irregularity=prof))
     resp = ensure_success(jax.block_until_ready(run(guideway, vehicle, cfg.speed, cfg.tail_s, profile)), solver)
@@ -102,14 +135,16 @@ def cmd_simulate(args) -> int:
     default_probes = cfg.probes is None
     summary = simulation_summary(resp, guideway, cfg.data["vehicle"]["type"], default_probes)
     summary["wall_s"] = wall
+    meta = _metadata(cfg, "simulate", seed)
+    summary["metadata"] = meta
     if args.out:
-        save_response(resp, args.out, summary, cfg.to_toml())
+        save_response(resp, args.out, summary, cfg.to_toml(), metadata=meta)
         names = probe_names(int(resp.probes.shape[0]), default_probes)
         plot_response(resp, f"{args.out}/response.png",
                       title=f"{cfg.data['vehicle']['type']}, {guideway.n_spans} span(s), V = {cfg.speed:g} m/s",
                       probe_labels=[f"{n} (x = {float(p):.2f} m)" for n, p in zip(names, resp.probes)])
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(dumps_json(summary), end="")
     else:
         _print_summary(summary)
         if args.out:
@@ -149,6 +184,7 @@ def cmd_montecarlo(args) -> int:
             cfg.with_overrides(simulation__speed=v)
     except (ValueError, TypeError) as e:
         raise InputError(str(e)) from None
+    _prepare_out(args)
     guideway, vehicle = cfg.build()
     gen = cfg.profile_generator(max(speeds))
     seed = cfg.data["roughness"]["seed"]
@@ -166,27 +202,43 @@ def cmd_montecarlo(args) -> int:
         return 130
     for entry in res.stats:
         entry["max_deflection_m"] = dict(zip(names, entry["max_deflection_m"].values()))
+    meta = _metadata(cfg, "montecarlo", seed, speeds_m_s=speeds, n_realizations=args.realizations,
+                     chunk_size=args.chunk_size)
     out = {"speeds_m_s": speeds, "n_realizations": args.realizations, "seed": seed,
            "roughness": {k: v for k, v in cfg.data["roughness"].items() if v is not None},
-           "wall_s": res.wall_s, "per_speed": res.stats,
-           "maglev_jax_version": __version__, "jax_version": jax_version()}
+           "wall_s": res.wall_s, "n_computed_chunks": res.n_computed_chunks, "per_speed": res.stats,
+           "n_failed": int(sum(e["n_failed"] for e in res.stats)),
+           "maglev_jax_version": __version__, "jax_version": jax_version(), "metadata": meta}
     if args.out:
         from pathlib import Path
 
-        from .montecarlo import _atomic_save_npz, _atomic_write_text
+        from ._io import atomic_savez, atomic_write_json
 
-        _atomic_write_text(Path(args.out, "results.json"), json.dumps(out, indent=2) + "\n")
-        _atomic_save_npz(Path(args.out, "runs.npz"), speeds=np.asarray(speeds), **res.runs)
+        atomic_write_json(Path(args.out, "results.json"), out)
+        atomic_savez(Path(args.out, "runs.npz"), metadata=meta, speeds=np.asarray(speeds), **res.runs)
+    for e in res.stats:
+        if e["n_failed"]:
+            print(f"maglev-jax: warning: {e['n_failed']} of {e['n_runs']} runs failed at V = {e['speed_m_s']:g} m/s "
+                  f"(realizations {_short_list(e['failed_realizations'])}); they are left out of the statistics",
+                  file=sys.stderr)
     if args.json:
-        print(json.dumps(out, indent=2))
+        from ._io import dumps_json
+
+        print(dumps_json(out), end="")
     else:
         _print_montecarlo(out)
     return 0
 
 
+def _short_list(items, n=10):
+    text = ", ".join(str(v) for v in items[:n])
+    return text + (f", ... ({len(items)} in all)" if len(items) > n else "")
+
+
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
+    from ._io import atomic_write_json, atomic_write_text, dumps_json
     from .plots import plot_sweep
     from .presets import TABLE3_DAF
     from .summary import probe_names
@@ -202,8 +254,11 @@ def cmd_sweep(args) -> int:
         raise InputError(msg) from None
     if cfg.probes is not None:
         raise InputError("simulation.probes cannot be used with sweep over several span counts; leave it out")
-    results, names, out = {}, {}, {"speeds_m_s": speeds, "per_spans": {}}
-    t0 = time.perf_counter()
+    if args.chunk_size < 1:
+        raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
+    if args.resume and not args.out:
+        raise InputError("--resume needs --out DIR (the directory of the interrupted sweep)")
+    configs = {}
     for n in spans:
         try:
             c = cfg.with_overrides(guideway__n_spans=n)
@@ -211,34 +266,60 @@ def cmd_sweep(args) -> int:
                 c.with_overrides(simulation__speed=v)
         except (ValueError, TypeError) as e:
             raise InputError(str(e)) from None
-        g, v = c.build()
-        r = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver())
-        if not r["success"].all():
+        configs[n] = c
+    _prepare_out(args)
+    results, names, failed = {}, {}, {}
+    out = {"speeds_m_s": speeds, "chunk_size": args.chunk_size, "per_spans": {}}
+    t0 = time.perf_counter()
+    n_computed = 0
+    try:
+        for n, c in configs.items():
+            g, v = c.build()
+            identity = {"parameters": json.loads(json.dumps(c.data))}
+            try:
+                r = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(), chunk_size=args.chunk_size,
+                                out_dir=args.out, resume=args.resume, identity=identity, prefix=f"sweep_{n}span")
+            except ValueError as e:
+                raise InputError(str(e)) from None
+            n_computed += r["n_computed_chunks"]
+            results[n], names[n] = r, probe_names(r["probes"].size, True)
             bad = [s for s, ok in zip(speeds, r["success"]) if not ok]
-            raise SolverError(f"the solver did not finish at speeds {bad} m/s; raise simulation.max_steps")
-        results[n], names[n] = r, probe_names(r["probes"].size, True)
-        nan = lambda x: None if x != x else float(x)  # noqa: E731
-        out["per_spans"][str(n)] = {
-            "speeds_m_s": speeds,
-            **{key: {nm: [float(x) for x in r[key][:, k]] for k, nm in enumerate(names[n])}
-               for key in ("max_deflection_m", "static_deflection_m", "daf")},
-            "car_body_accel_peak_g": [nan(x) for x in r["car_body_accel_peak_g"]],
-        }
+            if bad:
+                failed[str(n)] = bad
+            out["per_spans"][str(n)] = {
+                "speeds_m_s": speeds,
+                **{key: {nm: list(r[key][:, k]) for k, nm in enumerate(names[n])}
+                   for key in ("max_deflection_m", "static_deflection_m", "daf")},
+                "car_body_accel_peak_g": list(r["car_body_accel_peak_g"]),
+                "success": list(r["success"]),
+                "failed_speeds_m_s": bad,
+            }
+    except KeyboardInterrupt:
+        where = f"; finished chunks are in {args.out}, rerun with --resume" if args.out else ""
+        print(f"maglev-jax: interrupted{where}", file=sys.stderr)
+        return 130
     out["wall_s"] = time.perf_counter() - t0
+    out["n_computed_chunks"] = n_computed
+    out["failed_speeds_m_s"] = failed
+    out["metadata"] = _metadata(cfg, "sweep", None, speeds_m_s=speeds, spans=spans, chunk_size=args.chunk_size)
     md, csv = sweep_table(results, names, TABLE3_DAF)
     if args.out:
-        Path(args.out).mkdir(parents=True, exist_ok=True)
-        Path(args.out, "sweep.md").write_text(md)
-        Path(args.out, "sweep.csv").write_text(csv)
-        Path(args.out, "sweep.json").write_text(json.dumps(out, indent=2) + "\n")
+        atomic_write_text(Path(args.out, "sweep.md"), md)
+        atomic_write_text(Path(args.out, "sweep.csv"), csv)
+        atomic_write_json(Path(args.out, "sweep.json"), out)
         plot_sweep(results, Path(args.out, "max_deflection_vs_speed.png"), Path(args.out, "daf_vs_speed.png"),
                    TABLE3_DAF)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps_json(out), end="")
     else:
         print(md, end="")
         if args.out:
             print(f"wrote {args.out}/sweep.md, sweep.csv, sweep.json, max_deflection_vs_speed.png, daf_vs_speed.png")
+    if failed:
+        text = "; ".join(f"{n} span(s): {', '.join(f'{v:g}' for v in bad)} m/s" for n, bad in failed.items())
+        print(f"maglev-jax: solver failure: the solver did not finish at {text} (written as null); "
+              "raise simulation.max_steps or loosen rtol", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -297,8 +378,20 @@ def _print_summary(s):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    from .resolution import ResolutionWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ResolutionWarning):
+            print(f"maglev-jax: warning: {str(message).splitlines()[0]}", file=sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+
+    previous = warnings.showwarning
     try:
-        return args.func(args)
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            warnings.simplefilter("always", ResolutionWarning)
+            return args.func(args)
     except InputError as e:
         msg = str(e).splitlines()[0] if str(e) else type(e).__name__
         print(f"maglev-jax: error: {msg}", file=sys.stderr)
@@ -309,6 +402,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("maglev-jax: interrupted", file=sys.stderr)
         return 130
+    except OSError as e:  # e.g. the disk filled up while writing --out
+        where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
+        print(f"maglev-jax: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
