@@ -1,5 +1,6 @@
 """Monte Carlo study: determinism, chunking, resume after SIGKILL, sharding, failures."""
 
+import hashlib
 import json
 import os
 import signal
@@ -172,10 +173,14 @@ def test_cli_kill_and_resume(tmp_path, reference_study):
     proc.wait()
     saved = sorted(out.glob("chunk_*.npz"))
     assert 1 <= len(saved) < 4, "the study should be killed part-way"
-    stamps = {p.name: p.stat().st_mtime_ns for p in saved}
+    assert not (out / "results.json").exists()
+    stamps = {p.name: (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest()) for p in saved}
     assert main(args + ["--resume"]) == 0
+    # no finished chunk was recomputed: the resumed study computed only the missing ones,
+    # and the files on disk are untouched
+    assert json.loads((out / "results.json").read_text())["n_computed_chunks"] == 4 - len(saved)
     for p in saved:
-        assert p.stat().st_mtime_ns == stamps[p.name]
+        assert (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest()) == stamps[p.name]
     with np.load(out / "runs.npz") as z:
         for k, v in reference_study.runs.items():
             np.testing.assert_array_equal(z[k], v)
