@@ -55,10 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speeds", metavar="LIST", help="comma-separated speeds in m/s (default: simulation.speed)")
     p.add_argument("--realizations", type=int, default=100, metavar="N", help="profiles per speed (100)")
     p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides roughness.seed)")
-    p.add_argument("--chunk-size", type=int, default=16, metavar="C", help="runs per saved chunk (16)")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="C",
+                   help="runs per saved chunk (256 with the fast engine, 16 with diffrax)")
     p.add_argument("--resume", action="store_true", help="continue the study found in --out")
     p.add_argument("--histories", action="store_true",
                    help="also keep every run's deflection and car-body acceleration histories (runs.npz)")
+    p.add_argument("--engine", choices=("fast", "diffrax"), default="fast",
+                   help="fast: fixed RK6 steps with shared step maps (default); diffrax: adaptive steps per run")
     p.set_defaults(func=cmd_montecarlo)
 
     p = sub.add_parser("sweep", help="speed sweep: max/static deflection and DAF per midspan")
@@ -174,6 +177,8 @@ def cmd_montecarlo(args) -> int:
     cfg = _load(args, roughness__seed=args.seed)
     if args.realizations < 1:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
+    if args.chunk_size is None:
+        args.chunk_size = 256 if args.engine == "fast" else 16
     if args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.resume and not args.out:
@@ -193,7 +198,8 @@ def cmd_montecarlo(args) -> int:
     try:
         res = run_study(guideway, vehicle, speeds, args.realizations, gen, seed=seed, tail_s=cfg.tail_s,
                         probes=cfg.probes, solver=cfg.solver(), chunk_size=args.chunk_size, out_dir=args.out,
-                        resume=args.resume, identity=identity, progress=True, histories=args.histories)
+                        resume=args.resume, identity=identity, progress=True, histories=args.histories,
+                        engine=args.engine)
     except ValueError as e:
         raise InputError(str(e)) from None
     except KeyboardInterrupt:
@@ -203,8 +209,8 @@ def cmd_montecarlo(args) -> int:
     for entry in res.stats:
         entry["max_deflection_m"] = dict(zip(names, entry["max_deflection_m"].values()))
     meta = _metadata(cfg, "montecarlo", seed, speeds_m_s=speeds, n_realizations=args.realizations,
-                     chunk_size=args.chunk_size)
-    out = {"speeds_m_s": speeds, "n_realizations": args.realizations, "seed": seed,
+                     chunk_size=args.chunk_size, engine=args.engine)
+    out = {"speeds_m_s": speeds, "n_realizations": args.realizations, "seed": seed, "engine": args.engine,
            "roughness": {k: v for k, v in cfg.data["roughness"].items() if v is not None},
            "wall_s": res.wall_s, "n_computed_chunks": res.n_computed_chunks, "per_speed": res.stats,
            "n_failed": int(sum(e["n_failed"] for e in res.stats)),
@@ -254,6 +260,8 @@ def cmd_sweep(args) -> int:
         raise InputError(msg) from None
     if cfg.probes is not None:
         raise InputError("simulation.probes cannot be used with sweep over several span counts; leave it out")
+    if args.chunk_size is None:
+        args.chunk_size = 256 if args.engine == "fast" else 16
     if args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.resume and not args.out:

@@ -67,7 +67,8 @@ __all__ = ["StepPlan", "StepMaps", "step_plan", "default_dx", "build_maps", "run
 FAST_METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_m_s2", "pitch_accel_rms",
                 "frame_accel_peak_m_s2", "air_gap_variation_peak_m", "ride_index")
 
-_DEFAULT_THETA = 0.25  # ω_max Δt at the default step
+_DEFAULT_THETA = 0.35  # ω_max Δt at the default step
+MAX_MAP_BYTES = 4 * 2**30  # refuse step maps larger than this
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -208,7 +209,9 @@ def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA
         guideway: the guideway (concrete parameters).
         speed: the lowest speed the plan serves (m/s), concrete.
         irregularity: the profile (its sample spacing bounds the step), or ``None``.
-        theta: ``ω_max Δt`` at the chosen step (default 0.25).
+        theta: ``ω_max Δt`` at the chosen step (default 0.35: peak deflection
+            within 1e-6 of a tight adaptive solution with the sixth-order method,
+            measured on the paper's case).
 
     Returns:
         ``dx`` (m).
@@ -306,6 +309,12 @@ RK6 = Tableau(
 """Butcher's seven-stage sixth-order method (1964)."""
 
 TABLEAUS = {"rk4": RK4, "rk6": RK6}
+
+STABLE_THETA = {"rk4": 2.5, "rk6": 0.5}
+"""Largest ``ω_max Δt`` accepted per method. RK4 damps every mode up to its
+imaginary-axis limit 2√2; Butcher's RK6 is very slightly anti-damping on the
+imaginary axis (``|R(iθ)| − 1`` = 1.4e-7 at θ = 0.35, 2.4e-6 at 0.5, 5.4e-4 at 1),
+which the structural damping outweighs only for small θ."""
 
 
 def _rk_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
@@ -434,6 +443,24 @@ def _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan):
     return step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=float(speed) if tail_s > 0 else None)
 
 
+def _check_stability(guideway, V, plan, tail_s, method):
+    """Refuse a step too long for the highest beam mode (concrete values only)."""
+    with jax.ensure_compile_time_eval():
+        omega = guideway.frequencies()
+    if not is_concrete((omega, V)) or np.size(omega) == 0:
+        return
+    w_max = float(np.max(np.asarray(omega)))
+    Vf = float(V)
+    dt = float(np.max(np.diff(plan.x))) / Vf
+    if plan.n_tail:
+        dt = max(dt, (plan.uniform_h / Vf) if plan.uniform_h is not None else tail_s / plan.n_tail)
+    theta = w_max * dt
+    limit = STABLE_THETA[method]
+    if theta > limit:
+        raise ValueError(f"engine.dx gives ω_max Δt = {theta:.3g} for the highest mode ({w_max / (2 * np.pi):.4g} Hz) "
+                         f"at {Vf:g} m/s; the {method} method needs <= {limit} (dx <= {limit * Vf / w_max:.4g} m)")
+
+
 def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.5, probes=None,
                dx: float | None = None, plan: StepPlan | None = None, method: str = "rk6",
                irregularity=None) -> StepMaps:
@@ -460,6 +487,12 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
     n, nv, nc = guideway.n_modes, veh.n_dof, veh.n_contacts
     N = 2 * n + 2 * nv
     cn = tab.nodes
+    _check_stability(guideway, V, plan, tail_s, method)
+    est = plan.n_steps * (N + 4 * n + nv + 2 * nc) * (N + 2 * nc * cn.size) * 8 * 2
+    if est > MAX_MAP_BYTES:
+        raise ValueError(f"the fast engine's step maps for {plan.n_steps} steps would need about {est / 2**30:.1f} GiB "
+                         f"(limit {MAX_MAP_BYTES / 2**30:.0f} GiB); raise dx or use the adaptive solver "
+                         "(engine = 'diffrax')")
     nn = cn.shape[0]
     nt = plan.n_tail
     xk = plan.x

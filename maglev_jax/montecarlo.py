@@ -10,6 +10,20 @@ run. A chunk is split over all local devices (``jax.shard_map``); with several
 hosts, start every process with ``jax.distributed.initialize()`` first: the
 devices of all hosts then form the mesh.
 
+Two engines integrate the runs:
+
+* ``"fast"`` (default): :mod:`maglev_jax.engine` — fixed sixth-order Runge–Kutta
+  steps in position, the step maps built once per speed and shared by the whole
+  chunk, the metrics accumulated during the run. Where the geometry has a common
+  step (the paper's car and guideway) the profiles are
+  :func:`~maglev_jax.irregularity.periodic_profile` realizations on the
+  harmonics of a period of a whole number of steps, sampled exactly by FFT; the
+  free-vibration tail is then rounded to a whole number of steps (≤ half a step).
+  Otherwise each profile is the generator's, evaluated at the step nodes.
+* ``"diffrax"``: :func:`~maglev_jax.solve.simulate` per run (adaptive steps,
+  the generator's Hermite-sampled spectral profiles), needed for ``histories``
+  at several speeds.
+
 Failed runs (solver failure, non-finite results) are counted per speed and left
 out of the statistics, never averaged in.
 """
@@ -36,7 +50,10 @@ from .solve import SolverConfig, simulate
 from .spectra import FilterPSD
 from .vehicle import G, assemble
 
-__all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "summarize", "METRICS"]
+__all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "summarize", "METRICS", "ENGINES",
+           "fast_chunk_runner"]
+
+ENGINES = ("fast", "diffrax")
 
 METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_g", "ride_index")
 FORMAT_VERSION = 1
@@ -178,6 +195,87 @@ def _batched(fn, n_dev):
     return jax.jit(jax.shard_map(vf, mesh=mesh, in_specs=(spec, spec), out_specs=spec, check_vma=False))
 
 
+def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, tail_s=0.5, probes=None,
+                      dx: float | None = None, n_dev: int = 1, histories: bool = False):
+    """The fast engine's chunk function at one speed: ``keys -> metrics``.
+
+    Builds the step plan and maps once (:mod:`maglev_jax.engine`) and returns a
+    jitted function of a batch of keys (split over ``n_dev`` devices, the maps
+    replicated), with the metrics of :func:`run_metrics`.
+
+    Arguments:
+        guideway, vehicle, speed, tail_s, probes: the run (concrete).
+        generator: the roughness generator (its PSD sets the spectrum; with a
+            uniform plan the profiles are periodic spectral realizations sampled
+            by FFT, otherwise the generator's own).
+        dx: position step (m); default ``min(0.35 V/ω_max, λ_min/10)``.
+
+    Returns:
+        ``(run, info)``: the function and a dict with ``dx``, ``n_steps``,
+        ``tail_s`` (the tail actually integrated) and ``profile`` (its kind).
+    """
+    from .engine import build_maps, default_dx, run_batch, step_plan
+    from .irregularity import periodic_profile
+
+    V = float(speed)
+    if dx is None:
+        dx = default_dx(guideway, V, theta=0.35)
+        if generator.psd is not None:
+            dx = min(dx, float(generator.psd.wavelength_min) / 10.0)
+    plan = step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=V if tail_s > 0 else None)
+    maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan))()
+    psd = generator.psd
+    if psd is None:
+        kind = "smooth"
+        profile_of = None
+    elif plan.uniform_h is not None and not isinstance(psd, FilterPSD):
+        k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
+        n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
+        period = n_fft * plan.uniform_h
+        kind = f"periodic spectral, period {period:.4g} m, FFT {n_fft}"
+        profile_of = lambda k: periodic_profile(k, psd, period)  # noqa: E731
+    else:
+        kind = "generator"
+        profile_of = generator
+
+    def run(maps, keys):
+        B = keys.shape[0]
+        if profile_of is None:
+            from .engine import _integrate
+
+            o = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, -1, 0),
+                                       _integrate(maps, _smooth_source(maps, B), histories))
+        else:
+            o = run_batch(maps, jax.vmap(profile_of)(keys), histories=histories)
+        out = {"max_deflection_m": o["max_deflection_m"], "success": o["success"]}
+        if "ride_index" in o:
+            out.update(car_body_accel_rms_m_s2=o["car_body_accel_rms_m_s2"],
+                       car_body_accel_peak_g=o["car_body_accel_peak_m_s2"] / G, ride_index=o["ride_index"])
+        else:
+            nan = jnp.full((B,), jnp.nan)
+            out.update(car_body_accel_rms_m_s2=nan, car_body_accel_peak_g=nan, ride_index=nan)
+        if histories:
+            out.update(t=o["t"], deflection=o["deflection"], car_body_accel=o.get("car_body_accel"))
+        return out
+
+    if n_dev <= 1:
+        fn = jax.jit(run)
+    else:
+        mesh = jax.sharding.Mesh(np.asarray(jax.devices()[:n_dev]), ("batch",))
+        spec = jax.sharding.PartitionSpec("batch")
+        fn = jax.jit(jax.shard_map(run, mesh=mesh, in_specs=(jax.sharding.PartitionSpec(), spec), out_specs=spec,
+                                   check_vma=False))
+    info = {"dx_m": float(plan.uniform_h or dx), "n_steps": int(plan.n_steps),
+            "tail_s": float(plan.tail_duration(V, tail_s)), "profile": kind}
+    return (lambda keys: fn(maps, keys)), info
+
+
+def _smooth_source(maps, B):
+    nn = maps.xnodes.shape[-1]
+    nc = maps.sizes[-1]
+    return ("nodes", jnp.zeros((maps.dts.shape[0], nc * nn * 2, B)))
+
+
 def summarize(runs: dict, speeds, probe_names):
     """Mean, std, 5/50/95th percentiles per speed over the successful runs, the
     number of failed runs (solver failure or a non-finite metric) and their
@@ -234,7 +332,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
               tail_s=0.5, probes=None, solver: SolverConfig | None = None, chunk_size: int = 16,
               out_dir=None, resume: bool = False, identity: dict | None = None, progress: bool = True,
               max_chunks: int | None = None, n_devices: int | None = None,
-              histories: bool = False) -> MonteCarloResult:
+              histories: bool = False, engine: str = "fast", dx: float | None = None) -> MonteCarloResult:
     """Run (or resume) a Monte Carlo study over ``speeds × n_realizations``.
 
     Arguments:
@@ -254,7 +352,11 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
             later ``resume``).
         n_devices: devices to split each chunk over (default: all local devices).
         histories: keep each run's ``t``, ``deflection`` and ``car_body_accel``
-            histories too (in the chunk files and ``runs``).
+            histories too (in the chunk files and ``runs``); with the fast engine,
+            at its step nodes and for one speed only.
+        engine: ``"fast"`` (default) or ``"diffrax"`` (see the module docstring).
+        dx: the fast engine's position step (m); default
+            ``min(0.35 V/ω_max, λ_min/10)``.
 
     Returns:
         :class:`MonteCarloResult`; ``stats`` is ``None`` if the study is not complete.
@@ -270,11 +372,19 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     if not isinstance(generator, ProfileGenerator):
         raise TypeError(f"generator must be a ProfileGenerator, got {type(generator).__name__}")
     n_dev = len(jax.devices()) if n_devices is None else check_int("n_devices", n_devices, 1, len(jax.devices()))
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    if dx is not None:
+        check_positive("dx", dx)
+    if engine == "fast" and histories and np.size(speeds) > 1:
+        raise ValueError("histories with the fast engine need a single speed (their length depends on the speed); "
+                         "use engine='diffrax'")
     _warn_resolution(guideway, vehicle, speeds, generator, tail_s, solver)
     chunk_size = int(math.ceil(chunk_size / n_dev) * n_dev)
     ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds],
              "n_realizations": int(n_realizations), "seed": int(seed), "chunk_size": chunk_size,
-             "histories": bool(histories), **(identity or {})}
+             "histories": bool(histories), "engine": engine, **({"dx_m": float(dx)} if dx is not None else {}),
+             **(identity or {})}
     out = None
     if out_dir is not None:
         out = Path(out_dir)
@@ -302,7 +412,8 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     base = jax.random.PRNGKey(int(seed))
     fn = lambda V, k: run_metrics(guideway, vehicle, V, k, generator, tail_s=tail_s, probes=probes,  # noqa: E731
                                   solver=solver, histories=histories)
-    batched = _batched(fn, n_dev)
+    batched = _batched(fn, n_dev) if engine == "diffrax" else None
+    fast_runners: dict[int, object] = {}
 
     chunks = [(s, r0) for s in range(speeds.size) for r0 in range(0, n_realizations, chunk_size)]
     results: dict[tuple[int, int], dict] = {}
@@ -326,8 +437,14 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
             idx = np.arange(r0, min(r0 + chunk_size, n_realizations))
             pad = np.concatenate([idx, np.full(chunk_size - idx.size, idx[-1])])
             keys = jax.vmap(lambda r: jax.random.fold_in(base, r))(jnp.asarray(pad))
-            V = jnp.full((chunk_size,), speeds[s])
-            res = jax.device_get(batched(V, keys))
+            if engine == "fast":
+                if s not in fast_runners:
+                    fast_runners[s] = fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator, tail_s=tail_s,
+                                                        probes=probes, dx=dx, n_dev=n_dev, histories=histories)[0]
+                res = jax.device_get(fast_runners[s](keys))
+            else:
+                V = jnp.full((chunk_size,), speeds[s])
+                res = jax.device_get(batched(V, keys))
             res = {k: np.asarray(v)[: idx.size] for k, v in res.items()}
             if path is not None:
                 _atomic_save_npz(path, **res)

@@ -106,7 +106,7 @@ def test_solver_failures_in_a_batch_are_flagged_not_averaged():
     cfg = mj.Config.from_dict({**SMALL, "simulation": {**SMALL["simulation"], "max_steps": 20}})
     g, v = cfg.build()
     res = run_study(g, v, [150.0], 3, cfg.profile_generator(150.0), tail_s=cfg.tail_s, solver=cfg.solver(),
-                    chunk_size=3, progress=False)
+                    chunk_size=3, progress=False, engine="diffrax")
     assert not np.any(res.runs["success"])
     assert res.stats[0]["n_failed"] == 3
     assert res.stats[0]["ride_index"] is None
@@ -212,7 +212,28 @@ def test_cli_montecarlo_bad_input(capsys, argv, needle):
 
 
 def test_histories_only_when_asked():
-    res = small_study(n=2, chunk=2, histories=True)
+    res = small_study(n=2, chunk=2, histories=True, engine="diffrax")
     assert res.runs["car_body_accel"].shape == (2, 2, 201, 1)
     assert res.runs["deflection"].shape == (2, 2, 201, 2)
-    np.testing.assert_allclose(res.runs["ride_index"], small_study(n=2, chunk=2).runs["ride_index"], rtol=1e-12)
+    np.testing.assert_allclose(res.runs["ride_index"], small_study(n=2, chunk=2, engine="diffrax").runs["ride_index"],
+                               rtol=1e-12)
+
+
+def test_fast_engine_refuses_an_unstable_step():
+    """A step beyond the RK6 stability bound of the top beam mode is an input error
+    naming engine.dx and its allowed range, before anything runs."""
+    cfg = mj.Config.from_dict(SMALL)
+    g, v = cfg.build()
+    with pytest.raises(ValueError, match=r"engine.dx gives .* needs <= 0.5 \(dx <= "):
+        run_study(g, v, [150.0], 3, cfg.profile_generator(150.0), tail_s=cfg.tail_s, chunk_size=3, progress=False,
+                  engine="fast", dx=6.192)
+
+
+def test_fast_and_diffrax_engines_agree_statistically():
+    """Different profile families (periodic FFT vs Hermite-sampled spectral), same
+    spectrum: the means of 24 runs agree within their standard errors (4 sigma)."""
+    res = {e: small_study(n=24, chunk=24, engine=e) for e in ("fast", "diffrax")}
+    for k in ("car_body_accel_rms_m_s2", "ride_index"):
+        a, b = (res[e].runs[k][1] for e in ("fast", "diffrax"))
+        se = np.hypot(a.std(ddof=1), b.std(ddof=1)) / np.sqrt(a.size)
+        assert abs(a.mean() - b.mean()) < 4 * se, (k, a.mean(), b.mean(), se)

@@ -127,7 +127,7 @@ def mixed_study():
     cfg = mj.Config.from_dict(MC)
     g, v = cfg.build()
     return run_study(g, v, [1.0, 150.0], 3, cfg.profile_generator(150.0), tail_s=cfg.tail_s, solver=cfg.solver(),
-                     chunk_size=3, progress=False)
+                     chunk_size=3, progress=False, engine="diffrax")
 
 
 def test_montecarlo_failures_counted_excluded_and_listed(mixed_study):
@@ -168,7 +168,7 @@ def test_cli_montecarlo_reports_failures_and_writes_valid_json(tmp_path, capsys)
                  "max_steps = 600\n[roughness]\nwavelength_min = 2.0\nwavelength_max = 50.0\n")
     out = tmp_path / "mc"
     rc = main(["montecarlo", "--params", str(p), "--speeds", "1,150", "--realizations", "3", "--chunk-size", "3",
-               "--json", "--out", str(out)])
+               "--engine", "diffrax", "--json", "--out", str(out)])
     cap = capsys.readouterr()
     assert rc == 0
     warn = [ln for ln in cap.err.splitlines() if ln.startswith("maglev-jax: warning:")]
