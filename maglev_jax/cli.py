@@ -62,6 +62,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start:stop:step or a comma-separated list in m/s (default 25:150:5)")
     p.set_defaults(func=cmd_sweep)
 
+    p = sub.add_parser("reproduce", help="run the paper's studies: figures for Figs. 8-24, report.md, report.json")
+    p.add_argument("--out", metavar="DIR", default="results", help="output directory (default: results)")
+    p.add_argument("--quick", action="store_true",
+                   help="coarser speed grid and fewer rough realizations (under 3 minutes on 2 cores)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_reproduce)
+
     p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
     p.add_argument("--quick", action="store_true", help="fewer configurations and smaller batches")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
@@ -239,6 +246,23 @@ def cmd_sweep(args) -> int:
         print(md, end="")
         if args.out:
             print(f"wrote {args.out}/sweep.md, sweep.csv, sweep.json, max_deflection_vs_speed.png, daf_vs_speed.png")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from .reproduce import reproduce
+
+    try:
+        rep = reproduce(args.out, quick=args.quick, progress=True)
+    except OSError as e:
+        raise InputError(f"--out {args.out!r}: {e.strerror or e}") from None
+    if args.json:
+        from pathlib import Path
+
+        print(Path(args.out, "report.json").read_text(), end="")
+    else:
+        print(f"wrote {len(rep['figures'])} figures, report.md and report.json in {args.out} "
+              f"({rep['wall_s']:.1f} s)")
     return 0
 
 
