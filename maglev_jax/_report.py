@@ -236,5 +236,6 @@ def render_report(rep: dict) -> str:
     lines += [f"- `{name}`: {cap}" for name, cap in rep["figures"].items()]
     for name, why in rep.get("figures_missing", {}).items():
         lines.append(f"- `{name}`: not written ({why})")
-    lines += ["", f"Wall time of the whole run: {rep['wall_s']:.1f} s.", ""]
+    steps = ", ".join(f"{k} {v:.1f} s" for k, v in rep.get("timings_s", {}).items())
+    lines += ["", f"Wall time of the whole run: {rep['wall_s']:.1f} s ({steps}).", ""]
     return "\n".join(lines)

@@ -138,9 +138,17 @@ TABLE3_SPEEDS = (25.0, 50.0, 100.0, 125.0, 140.0)
 class _Log:
     def __init__(self, enabled: bool, n_steps: int):
         self.enabled, self.n, self.k, self.t0 = enabled, n_steps, 0, time.perf_counter()
+        self.timings, self.key, self.t_step = {}, None, self.t0
 
-    def step(self, what: str):
-        self.k += 1
+    def finish(self):
+        self.timings[self.key] = time.perf_counter() - self.t_step
+        return {k: round(v, 2) for k, v in self.timings.items()}
+
+    def step(self, what: str, key: str):
+        now = time.perf_counter()
+        if self.k:
+            self.timings[self.key] = now - self.t_step
+        self.k, self.key, self.t_step = self.k + 1, key, now
         if self.enabled:
             print(f"[{time.perf_counter() - self.t0:7.1f} s] {self.k}/{self.n} {what}", file=sys.stderr, flush=True)
 
@@ -154,7 +162,7 @@ class _Runner:
 
     def __init__(self, base_cfg):
         self.base = base_cfg
-        self._jit = {}
+        self._jit, self._profiles = {}, {}
 
     def cfg(self, **overrides):
         return self.base.with_overrides(**overrides)
@@ -169,8 +177,12 @@ class _Runner:
         solver = cfg.solver()
         profile = None
         if rough:
-            key = jax.random.fold_in(jax.random.PRNGKey(cfg.data["roughness"]["seed"]), 0)
-            profile = cfg.profile_generator()(key)
+            gen = cfg.profile_generator()
+            seed = cfg.data["roughness"]["seed"]
+            ident = (repr(gen.psd), gen.x0, gen.length, gen.dx, gen.n_components, seed)
+            if ident not in self._profiles:  # the same profile for every suspension: draw it once
+                self._profiles[ident] = gen(jax.random.fold_in(jax.random.PRNGKey(seed), 0))
+            profile = self._profiles[ident]
         if solver not in self._jit:
             self._jit[solver] = jax.jit(lambda g, v, V, tail, prof: simulate(
                 g, v, V, tail_s=tail, probes=None, solver=solver, irregularity=prof))
@@ -290,10 +302,12 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     from .sweep import speed_sweep, sweep_table
 
     s = settings or (QUICK if quick else FULL)
+    if 150.0 not in [float(v) for v in s.smooth_speeds]:
+        raise ValueError(f"settings.smooth_speeds must include 150 m/s (the paper's case), got {s.smooth_speeds}")
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    log = _Log(progress, 6)
+    log = _Log(progress, 5)
     fig = {k: out / v[0] for k, v in FIGURES.items()}
     written = {}
     base = load_config(None).with_overrides(guideway__n_modes=s.n_modes)
@@ -304,7 +318,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
     # 1 -- smooth runs: Figs. 8, 9, 11, 12, 13 -------------------------------------------------
     log.step(f"smooth guideway, two spans at {', '.join(f'{v:g}' for v in s.smooth_speeds)} m/s "
-             "and one span at 150 m/s (maglev-jax simulate)")
+             "and one span at 150 m/s (maglev-jax simulate)", "smooth")
     smooth, resp2 = {"2": {}, "1": {}}, {}
     for V in s.smooth_speeds:
         r, summ, g2 = runner.run(runner.cfg(guideway__n_spans=2, simulation__speed=V))
@@ -344,7 +358,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
                                            "levitation frame (two spans, smooth)", ylabel="acceleration (g, down +)")
 
     # 2 -- speed sweep: Figs. 10, 19, Table 3 -----------------------------------------------------
-    log.step(f"speed sweep, {len(s.sweep_speeds)} speeds x 1 and 2 spans (maglev-jax sweep)")
+    log.step(f"speed sweep, {len(s.sweep_speeds)} speeds x 1 and 2 spans (maglev-jax sweep)", "sweep")
     results, names = {}, {}
     for n in (1, 2):
         c = runner.cfg(guideway__n_spans=n)
@@ -376,7 +390,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
     # 3 -- roughness: Figs. 14-18, Monte Carlo ----------------------------------------------------
     log.step("rough guideway: profile and PSD, rough run at 150 m/s (simulate with roughness.model), "
-             f"Monte Carlo {s.mc_realizations} realizations x {', '.join(f'{v:g}' for v in s.mc_speeds)} m/s")
+             f"Monte Carlo {s.mc_realizations} realizations x {', '.join(f'{v:g}' for v in s.mc_speeds)} m/s",
+             "roughness")
     rough_cfg = runner.cfg(guideway__n_spans=2, simulation__speed=150.0, roughness__model="power-law")
     psd = rough_cfg.psd()
     gen = rough_cfg.profile_generator()
@@ -392,9 +407,9 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     dx = float(psd.wavelength_min) / 10
     xp = np.arange(0.0, s.psd_length, dx)
     keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(0), r))(jnp.arange(s.psd_realizations))
-    profiles = jax.vmap(lambda k: sample_profile(spectral_profile(k, psd, length=s.psd_length), 0.0, s.psd_length,
-                                                 dx))(keys)
-    hp = _np(jax.vmap(lambda p: p(jnp.asarray(xp))[0])(profiles))
+    draw = jax.jit(lambda keys: jax.vmap(lambda k: sample_profile(spectral_profile(k, psd, length=s.psd_length), 0.0,
+                                                                  s.psd_length, dx)(jnp.asarray(xp))[0])(keys))
+    hp = _np(draw(keys))
     written["fig15"] = plot_profile_welch(
         xp, hp, psd, fig["fig15"], title="PSD of generated guideway profiles against the target",
         label=f"Welch estimate, mean of {s.psd_realizations} profiles of {s.psd_length:g} m")
@@ -454,7 +469,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     log.info(f"Monte Carlo: {mc.wall_s:.1f} s")
 
     # 4 -- suspension: Table 5 in this model, this model's optimum, Figs. 20-24 -------------------
-    log.step("suspension optimisation (maglev_jax.optimize)")
+    log.step("suspension optimisation (maglev_jax.optimize)", "optimisation")
     opt_res, opt_info = run_optimisation(s, log.info)
     rep["optimisation"] = opt_info
     if opt_res is not None:
@@ -462,7 +477,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
         written["fig20"] = plot_optimization_history(opt_res, fig["fig20"]) or fig["fig20"]
 
-    log.step("suspension: initial, paper's Table 5 and optimised values re-simulated at 150 m/s, comfort PSDs")
+    log.step("suspension: initial, paper's Table 5 and optimised values re-simulated at 150 m/s, comfort PSDs",
+             "suspension")
     cases = {"initial": TABLE5_INITIAL, "paper_table5": TABLE5_OPTIMIZED}
     if opt_res is not None:
         cases["model_optimum"] = {k: [float(x) for x in v] for k, v in opt_info["params_final"].items()}
@@ -583,6 +599,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     rep["claims"] = claims
     rep["figures"] = {FIGURES[k][0]: FIGURES[k][1] for k in FIGURES if k in written}
     rep["figures_missing"] = {FIGURES[k][0]: "needs maglev_jax.optimize" for k in FIGURES if k not in written}
+    rep["timings_s"] = log.finish()
     rep["wall_s"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(rep, indent=2, default=_json_default) + "\n")
     from ._report import render_report
