@@ -84,18 +84,21 @@ def _claims_table(rep):
         "**60 % and 25 %.** The paper's own optimised values (Table 5: all four parameters about 24 % lower), "
         f"re-simulated here on the smooth guideway at 150 m/s, lower the car-end peak acceleration by "
         f"{_pct(r['paper_table5_in_model_smooth'])} and the peak deflection by "
-        f"{_pct(d['paper_table5_in_model_smooth_span_1'])}. Above the body's suspension resonance (about 1 Hz) the "
+        f"{_pct(d['paper_table5_in_model_smooth_span_1'])}. Above the body's suspension resonance (about 0.8 Hz) the "
         "force the secondary suspension passes to the body grows with c_s and k_s, both about 24 % lower, so in this "
         "linear model a reduction of about a quarter is what such a change gives; 60 % would need a much softer "
         "suspension than Table 5's. The peak deflection is set mostly by the vehicle's weight, which the suspension "
         "does not change, so it moves by about 1 %. The paper shows its time histories only as plots, so whether "
         "its 60 % and 25 % compare the same peaks cannot be checked.")
     t5 = c["table5"]
-    if "model_percent_change" in t5 and t5["model_percent_change"] is not None:
+    if t5.get("model_percent_change") is not None:
         pc = t5["model_percent_change"]
         rows.append(("Optimised suspension, per-frame change (Table 5)", "c_p −23.8, c_s −25.0, k_p −23.5, k_s −24.1 %",
-                     ", ".join(f"{k} {_fmt_change(pc.get(k))}" for k in ("cp", "cs", "kp", "ks"))))
-        rows.append(("Iterations of the optimisation (Fig. 20)", "16", f"{t5.get('model_n_iterations')}"))
+                     f"{t5['model_method']}: " + ", ".join(f"{k} {_fmt_change(pc.get(k))}"
+                                                         for k in ("cp", "cs", "kp", "ks"))))
+        its = ", ".join(f"{m} {n}" for m, n in t5["model_n_iterations"].items())
+        rows.append(("Iterations of the optimisation (Fig. 20)", "16 (pattern search)", its))
+        notes.append(_optimum_note(t5, rep))
     else:
         rows.append(("Optimised suspension, per-frame change (Table 5)", "c_p −23.8, c_s −25.0, k_p −23.5, k_s −24.1 %",
                      "pending (maglev_jax.optimize not installed)"))
@@ -105,11 +108,41 @@ def _claims_table(rep):
     return rows, notes
 
 
+def _optimum_note(t5, rep):
+    from .presets import TABLE4_BOUNDS, TABLE5_INITIAL
+
+    at = []
+    for k, v in t5["model_params_final"].items():
+        v = v[0] if isinstance(v, (list, tuple)) else v
+        lo, hi = TABLE4_BOUNDS[k]
+        if abs(v - lo) <= 1e-3 * lo:
+            at.append(f"{k} at its lower bound ({100 * (lo / TABLE5_INITIAL[k] - 1):+.0f} %)")
+        elif abs(v - hi) <= 1e-3 * hi:
+            at.append(f"{k} at its upper bound ({100 * (hi / TABLE5_INITIAL[k] - 1):+.0f} %)")
+    ini, fin = t5["initial_ride_index_in_model"], t5["model_objective_final"]
+    text = (f"**Table 5.** This model's optimum ({t5['model_method']}) lowers the ride index from {ini:.5f} to "
+            f"{fin:.5f} m/s² ({_pct(fin / ini - 1, 1)}; the paper's Table 5 values give "
+            f"{_pct(t5['paper_values_ride_index_in_model'] / ini - 1, 1)} here).")
+    if at:
+        text += " It ends on the box of Table 4: " + ", ".join(at) + "."
+    up = [k for k, v in t5["model_percent_change"].items() if (v[0] if isinstance(v, (list, tuple)) else v) > 0]
+    text += " The paper's optimum lowers all four parameters by about 24 %, inside the box"
+    if up:
+        text += (f"; here raising {', '.join(up)} lowers eq. (30) further, so the optima differ there. The paper does "
+                 "not state its objective's window or guideway profile, which decide where the optimum lies.")
+    else:
+        text += "."
+    return text
+
+
 def _fmt_change(v):
     if v is None:
         return "–"
     if isinstance(v, (list, tuple)):
-        return "/".join(f"{x:+.1f}" for x in v) + " %"
+        if all(abs(x - v[0]) < 0.05 for x in v):  # the same for every frame
+            v = v[0]
+        else:
+            return "/".join(f"{x:+.1f}" for x in v) + " % (frames 1-4)"
     return f"{v:+.1f} %"
 
 
@@ -185,7 +218,7 @@ def render_report(rep: dict) -> str:
                        ("ride index, eq. (30) (m/s²)", lambda x: f"{x['ride_index']:.5f}")):
         lines.append(f"| {label} | " + " | ".join(get(x) for x in sm.values()) + " |")
     one = rep["smooth"]["1"]["150"]
-    lines += ["", "Single span at 150 m/s (`--spans 1`): max deflection "
+    lines += ["", "Single span at 150 m/s (`maglev-jax sweep --spans 1`): max deflection "
               f"{1e3 * one['max_deflection_m']['span_1']:.3f} mm, DAF {one['daf']['span_1']:.3f}.", ""]
 
     ro = rep["roughness"]
@@ -220,10 +253,11 @@ def render_report(rep: dict) -> str:
     opt = rep["optimisation"]
     lines.append("")
     if opt.get("status") == "ok":
-        lines.append(f"This model's optimisation (`maglev-jax optimize --method {s['opt_method']} --objective "
-                     f"{s['opt_objective']}`): ride index {opt['objective_initial']:.5f} → {opt['objective_final']:.5f}"
-                     f" m/s² in {opt['n_iterations']} iterations, {opt['n_simulations']} simulations, "
-                     f"{opt['wall_s']:.1f} s.")
+        for m, d in opt["methods"].items():
+            lines.append(f"- This model's optimisation, `maglev-jax optimize --method {m} --objective "
+                         f"{opt['objective']}`: ride index {d['objective_initial']:.5f} → {d['objective_final']:.5f}"
+                         f" m/s² in {d['n_iterations']} iterations, {d['n_simulations']:.0f} simulations, "
+                         f"{d['wall_s']:.1f} s.")
     else:
         lines.append(f"This model's optimisation: {opt.get('status')}. Fig. 20 and the 'model_optimum' rows need it.")
     lines += ["", "The comfort PSDs (Figs. 23–24) are drawn without the paper's UTACV limit curve: no citable source "

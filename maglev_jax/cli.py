@@ -62,17 +62,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start:stop:step or a comma-separated list in m/s (default 25:150:5)")
     p.set_defaults(func=cmd_sweep)
 
+    p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
+    p.add_argument("--quick", action="store_true", help="fewer configurations and smaller batches")
+    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    p.set_defaults(func=cmd_bench)
+
     p = sub.add_parser("reproduce", help="run the paper's studies: figures for Figs. 8-24, report.md, report.json")
     p.add_argument("--out", metavar="DIR", default="results", help="output directory (default: results)")
     p.add_argument("--quick", action="store_true",
                    help="coarser speed grid and fewer rough realizations (under 3 minutes on 2 cores)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_reproduce)
-
-    p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
-    p.add_argument("--quick", action="store_true", help="fewer configurations and smaller batches")
-    p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
-    p.set_defaults(func=cmd_bench)
     return parser
 
 
@@ -249,6 +249,18 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import print_table, run_benchmark
+
+    log = (lambda m: print(m, file=sys.stderr)) if args.json else print
+    res = run_benchmark(quick=args.quick, log=log)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print_table(res)
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
@@ -263,18 +275,6 @@ def cmd_reproduce(args) -> int:
     else:
         print(f"wrote {len(rep['figures'])} figures, report.md and report.json in {args.out} "
               f"({rep['wall_s']:.1f} s)")
-    return 0
-
-
-def cmd_bench(args) -> int:
-    from .bench import print_table, run_benchmark
-
-    log = (lambda m: print(m, file=sys.stderr)) if args.json else print
-    res = run_benchmark(quick=args.quick, log=log)
-    if args.json:
-        print(json.dumps(res, indent=2))
-    else:
-        print_table(res)
     return 0
 
 

@@ -153,7 +153,7 @@ def plot_accel_psd(curves, path, *, title: str, note: str | None = None, fmin: f
     Returns:
         The path written.
     """
-    fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
+    fig, ax = plt.subplots(figsize=(7.5, 4.8 + 0.22 * len(curves)), constrained_layout=True)
     lo, hi = np.inf, 0.0
     for c in curves:
         f, p = np.asarray(c["f"]), np.asarray(c["psd"])
@@ -168,7 +168,7 @@ def plot_accel_psd(curves, path, *, title: str, note: str | None = None, fmin: f
     ax.set_ylabel("PSD of car-body vertical acceleration (g²/Hz)")
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), fontsize=8)  # below the axes: no curve hidden
     if note:
         ax.text(0.99, 0.98, note, transform=ax.transAxes, fontsize=8, color="0.3", ha="right", va="top")
     return _save(fig, path)

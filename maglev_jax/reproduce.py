@@ -35,6 +35,7 @@ import sys
 import time
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -103,7 +104,9 @@ class ReproduceSettings:
         mc_chunk: runs per vmapped chunk.
         psd_realizations, psd_length: profiles (of this length, m) behind Fig. 15.
         optimise: run this model's suspension optimisation (needs :mod:`maglev_jax.optimize`).
-        opt_method, opt_objective, opt_realizations, opt_max_iterations: passed to
+        opt_methods: optimisation methods run (``"pattern"``: the paper's pattern
+            search; ``"gradient"``: exact gradients through the solver).
+        opt_objective, opt_realizations, opt_max_iterations: passed to
             ``optimize_suspension``.
     """
 
@@ -116,7 +119,7 @@ class ReproduceSettings:
     psd_realizations: int = 8
     psd_length: float = 1000.0
     optimise: bool = True
-    opt_method: str = "pattern"
+    opt_methods: tuple = ("pattern", "gradient")
     opt_objective: str = "smooth"
     opt_realizations: int = 4
     opt_max_iterations: int | None = None
@@ -127,10 +130,11 @@ FULL = ReproduceSettings()
 at each of 50, 100, 150 m/s, pattern search to convergence."""
 
 QUICK = ReproduceSettings(sweep_speeds=(25.0, 50.0, 80.0, 100.0, 125.0, 140.0, 150.0), mc_speeds=(150.0,),
-                          mc_realizations=8, mc_chunk=8, psd_realizations=4)
+                          mc_realizations=8, mc_chunk=8, psd_realizations=4, opt_methods=("gradient",))
 """``--quick``: 7 sweep speeds (Table 3's five, 80 and 150 m/s), 8 rough
-realizations at 150 m/s only, 4 profiles behind Fig. 15; the same 10 modes, solver
-and optimisation as the full run."""
+realizations at 150 m/s only, 4 profiles behind Fig. 15, and the optimisation by
+exact gradients only (the full run adds the paper's pattern search, which ends at
+the same optimum with many more simulations); the same 10 modes and solver."""
 
 TABLE3_SPEEDS = (25.0, 50.0, 100.0, 125.0, 140.0)
 
@@ -230,9 +234,14 @@ def _comfort_numbers(resp):
 def _stationary_psd(vehicle, psd, speed, f):
     """Car-body CG acceleration PSD on rigid rough track (g²/Hz), ``|H|² S(ω/V)/V``
     (:func:`maglev_jax.frequency.body_accel_psd`), per Hz: ``S_f = 2π S_ω``."""
+    return 2 * np.pi * _np(_body_accel_psd_jit(vehicle, psd, 2 * np.pi * jnp.asarray(f), float(speed))) / G**2
+
+
+@eqx.filter_jit
+def _body_accel_psd_jit(vehicle, psd, omega, speed):
     from .frequency import body_accel_psd
 
-    return 2 * np.pi * _np(body_accel_psd(vehicle, psd, 2 * np.pi * jnp.asarray(f), speed)) / G**2
+    return body_accel_psd(vehicle, psd, omega, speed)
 
 
 # ---------------------------------------------------------------------------
@@ -242,33 +251,39 @@ def _stationary_psd(vehicle, psd, speed, f):
 
 def run_optimisation(settings: ReproduceSettings, log=None):
     """This model's suspension optimisation (MODEL.md section 7) through
-    :func:`maglev_jax.optimize.optimize_suspension`, as ``maglev-jax optimize``.
+    :func:`maglev_jax.optimize.optimize_suspension`, as ``maglev-jax optimize
+    --method M --objective O``, for each method of ``settings.opt_methods``.
 
     Arguments:
-        settings: method, objective, realizations, iteration cap.
+        settings: methods, objective, realizations, iteration cap, modes.
         log: optional callable for a progress line.
 
     Returns:
-        ``(result, info)``: the optimisation result (``None`` where the
-        optimisation module is not installed) and a JSON-ready dict: its
-        ``to_dict()`` plus the history's objective values, or a ``status`` line.
+        ``(results, info)``: the optimisation results by method (empty where the
+        optimisation module is not installed) and a JSON-ready dict: per method its
+        ``to_dict()`` plus the history's objective values, ``best`` (the method with
+        the lowest final objective), or a ``status`` line.
     """
     try:
         from .optimize import optimize_suspension
     except ImportError:
-        return None, {"status": "not run: maglev_jax.optimize is not part of this installation"}
-    if not settings.optimise:
-        return None, {"status": "not run (settings.optimise = False)"}
+        return {}, {"status": "not run: maglev_jax.optimize is not part of this installation"}
+    if not settings.optimise or not settings.opt_methods:
+        return {}, {"status": "not run (settings.optimise = False)"}
     cfg = load_config(None).with_overrides(guideway__n_modes=settings.n_modes)
-    res = optimize_suspension(config=cfg, method=settings.opt_method, objective=settings.opt_objective,
-                              realizations=settings.opt_realizations, seed=0,
-                              max_iterations=settings.opt_max_iterations)
-    info = {"status": "ok", **json.loads(json.dumps(res.to_dict(), default=float))}
-    info["history_objective"] = [float(h["objective"]) for h in res.history]
-    if log:
-        log(f"optimisation: {info['objective_initial']:.5g} -> {info['objective_final']:.5g} in "
-            f"{info['n_iterations']} iterations, {info['n_simulations']} simulations, {info['wall_s']:.1f} s")
-    return res, info
+    results, info = {}, {"status": "ok", "objective": settings.opt_objective, "methods": {}}
+    for method in settings.opt_methods:
+        res = optimize_suspension(cfg, method=method, objective=settings.opt_objective,
+                                  realizations=settings.opt_realizations, seed=0,
+                                  max_iterations=settings.opt_max_iterations)
+        d = json.loads(json.dumps(res.to_dict(), default=_json_default))
+        d["history_objective"] = [float(h["objective"]) for h in res.history]
+        results[method], info["methods"][method] = res, d
+        if log:
+            log(f"optimisation ({method}): ride index {d['objective_initial']:.5g} -> {d['objective_final']:.5g} "
+                f"m/s^2 in {d['n_iterations']} iterations, {d['n_simulations']:.0f} simulations, {d['wall_s']:.1f} s")
+    info["best"] = min(info["methods"], key=lambda m: info["methods"][m]["objective_final"])
+    return results, info
 
 
 # ---------------------------------------------------------------------------
@@ -304,6 +319,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     s = settings or (QUICK if quick else FULL)
     if 150.0 not in [float(v) for v in s.smooth_speeds]:
         raise ValueError(f"settings.smooth_speeds must include 150 m/s (the paper's case), got {s.smooth_speeds}")
+    if 150.0 not in [float(v) for v in s.sweep_speeds]:
+        raise ValueError(f"settings.sweep_speeds must include 150 m/s (the paper's case), got {s.sweep_speeds}")
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -318,13 +335,11 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
     # 1 -- smooth runs: Figs. 8, 9, 11, 12, 13 -------------------------------------------------
     log.step(f"smooth guideway, two spans at {', '.join(f'{v:g}' for v in s.smooth_speeds)} m/s "
-             "and one span at 150 m/s (maglev-jax simulate)", "smooth")
+             "(maglev-jax simulate)", "smooth")
     smooth, resp2 = {"2": {}, "1": {}}, {}
     for V in s.smooth_speeds:
         r, summ, g2 = runner.run(runner.cfg(guideway__n_spans=2, simulation__speed=V))
         smooth["2"][f"{V:g}"], resp2[V] = summ, r
-    r1, summ1, _ = runner.run(runner.cfg(guideway__n_spans=1, simulation__speed=150.0))
-    smooth["1"]["150"] = summ1
     rep["smooth"] = smooth
     span = float(base.data["guideway"]["span_length"])
 
@@ -377,6 +392,11 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     rep["sweep"] = {"speeds_m_s": speeds, "per_spans": {
         str(n): {key: {nm: [float(x) for x in results[n][key][:, k]] for k, nm in enumerate(names[n])}
                  for key in ("max_deflection_m", "static_deflection_m", "daf")} for n in (1, 2)}}
+    i150 = speeds.index(150.0)
+    smooth["1"]["150"] = {"source": "maglev-jax sweep --spans 1", "speed_m_s": 150.0, "n_spans": 1,
+                          **{key: {"span_1": float(results[1][key][i150, 0])}
+                             for key in ("max_deflection_m", "static_deflection_m", "daf")},
+                          "car_body_accel_peak_g": float(results[1]["car_body_accel_peak_g"][i150])}
     table3 = []
     for V in TABLE3_SPEEDS:
         if V not in speeds:
@@ -470,18 +490,20 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
     # 4 -- suspension: Table 5 in this model, this model's optimum, Figs. 20-24 -------------------
     log.step("suspension optimisation (maglev_jax.optimize)", "optimisation")
-    opt_res, opt_info = run_optimisation(s, log.info)
+    opt_runs, opt_info = run_optimisation(s, log.info)
     rep["optimisation"] = opt_info
-    if opt_res is not None:
+    if opt_runs:
         from .plots import plot_optimization_history
 
-        written["fig20"] = plot_optimization_history(opt_res, fig["fig20"]) or fig["fig20"]
+        first, *others = opt_runs.values()
+        written["fig20"] = plot_optimization_history(first, fig["fig20"], others=others) or fig["fig20"]
 
     log.step("suspension: initial, paper's Table 5 and optimised values re-simulated at 150 m/s, comfort PSDs",
              "suspension")
     cases = {"initial": TABLE5_INITIAL, "paper_table5": TABLE5_OPTIMIZED}
-    if opt_res is not None:
-        cases["model_optimum"] = {k: [float(x) for x in v] for k, v in opt_info["params_final"].items()}
+    if opt_runs:
+        cases["model_optimum"] = {k: (float(v[0]) if np.ndim(v) and np.all(np.asarray(v) == v[0]) else list(v))
+                                  for k, v in opt_info["methods"][opt_info["best"]]["params_final"].items()}
     susp = {}
     for name, values in cases.items():
         c = runner.cfg(guideway__n_spans=2, simulation__speed=150.0, **_suspension_overrides(values))
@@ -501,7 +523,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
                 d["change_vs_initial"][f"{which}_max_deflection_{k}"] = _rel(d[which]["max_deflection_m"][k],
                                                                            ini[which]["max_deflection_m"][k])
     labels = {"initial": "initial (Table 5 initial values)", "paper_table5": "paper's optimised values (Table 5)",
-              "model_optimum": "this model's optimum"}
+              "model_optimum": f"this model's optimum ({opt_info.get('best')})"}
     styles = {"initial": {"color": "k", "lw": 1.2}, "paper_table5": {"color": "C1"}, "model_optimum": {"color": "C2"}}
     series = []
     for name, d in susp.items():
@@ -591,10 +613,12 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         for w in ("smooth", "rough"):
             for k in ("span_1", "span_2"):
                 claims["deflection_reduction"][f"model_optimum_{w}_{k}"] = -mo[f"{w}_max_deflection_{k}"]
-        claims["table5"]["model_percent_change"] = opt_info.get("percent_change")
-        claims["table5"]["model_params_final"] = opt_info.get("params_final")
-        claims["table5"]["model_n_iterations"] = opt_info.get("n_iterations")
-        claims["table5"]["model_objective_final"] = opt_info.get("objective_final")
+        best = opt_info["methods"][opt_info["best"]]
+        claims["table5"]["model_method"] = opt_info["best"]
+        claims["table5"]["model_percent_change"] = best.get("percent_change")
+        claims["table5"]["model_params_final"] = best.get("params_final")
+        claims["table5"]["model_n_iterations"] = {m: d["n_iterations"] for m, d in opt_info["methods"].items()}
+        claims["table5"]["model_objective_final"] = best.get("objective_final")
         claims["table5"]["model_optimum_ride_index_resimulated"] = susp["model_optimum"]["smooth"]["ride_index"]
     rep["claims"] = claims
     rep["figures"] = {FIGURES[k][0]: FIGURES[k][1] for k in FIGURES if k in written}

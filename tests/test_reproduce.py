@@ -109,6 +109,8 @@ def test_sweep_and_montecarlo_equal_their_cli_commands(study):
                 np.testing.assert_allclose(rep["sweep"]["per_spans"][n][key][k], v, rtol=1e-12)
     row = {r["speed_m_s"]: r for r in rep["claims"]["table3"]}
     assert sorted(row) == [50.0, 100.0]  # the Table 3 speeds of this sweep
+    assert rep["smooth"]["1"]["150"]["max_deflection_m"]["span_1"] == pytest.approx(
+        cli["per_spans"]["1"]["max_deflection_m"]["span_1"][2], rel=1e-12)
     assert row[100.0]["model_single"] == pytest.approx(cli["per_spans"]["1"]["daf"]["span_1"][1], rel=1e-12)
     assert row[100.0]["model_two_span_2"] == pytest.approx(cli["per_spans"]["2"]["daf"]["span_2"][1], rel=1e-12)
     mc = _cli_json("montecarlo", "--params", str(params), "--speeds", "150", "--realizations", "2",
