@@ -127,3 +127,11 @@ def test_settings_must_contain_the_paper_case(tmp_path):
     with pytest.raises(ValueError, match="smooth_speeds must include 150"):
         reproduce(tmp_path, settings=bad, progress=False)
     assert QUICK.n_modes == 10 and 150.0 in QUICK.sweep_speeds
+
+
+def test_cli_reproduce_reports_a_bad_output_directory(tmp_path, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a directory")
+    assert main(["reproduce", "--quick", "--out", str(blocker / "sub")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("maglev-jax: error: --out")
