@@ -622,7 +622,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         claims["table5"]["model_optimum_ride_index_resimulated"] = susp["model_optimum"]["smooth"]["ride_index"]
     rep["claims"] = claims
     rep["figures"] = {FIGURES[k][0]: FIGURES[k][1] for k in FIGURES if k in written}
-    rep["figures_missing"] = {FIGURES[k][0]: "needs maglev_jax.optimize" for k in FIGURES if k not in written}
+    rep["figures_missing"] = {FIGURES[k][0]: f"optimisation {opt_info['status']}" for k in FIGURES
+                              if k not in written}
     rep["timings_s"] = log.finish()
     rep["wall_s"] = time.perf_counter() - t_start
     (out / "report.json").write_text(json.dumps(rep, indent=2, default=_json_default) + "\n")
