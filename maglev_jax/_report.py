@@ -125,6 +125,10 @@ def _optimum_note(t5, rep):
             f"{_pct(t5['paper_values_ride_index_in_model'] / ini - 1, 1)} here).")
     if at:
         text += " It ends on the box of Table 4: " + ", ".join(at) + "."
+    its = t5.get("model_n_iterations") or {}
+    if "pattern" in its:
+        text += (f" The pattern search (MATLAB's GPS defaults: mesh, step and function tolerances 1e-6) stops after "
+                 f"{its['pattern']} iterations against the paper's 16; the paper does not give its stopping options.")
     up = [k for k, v in t5["model_percent_change"].items() if (v[0] if isinstance(v, (list, tuple)) else v) > 0]
     text += " The paper's optimum lowers all four parameters by about 24 %, inside the box"
     if up:
