@@ -270,6 +270,11 @@ def render_report(rep: dict) -> str:
               "|H(ω)|² S(ω/V)/V; below 10 Hz the two-span run lies above the rigid-track curve, the part of the "
               "excitation that comes from the guideway's deflection.", ""]
 
+    lines += ["The rough runs keep the CLI's default of 2001 saved instants, which the resolution check flags "
+              "(`ResolutionWarning`): the profile's shortest sampled waves pass at up to about 1.5 kHz at 150 m/s, "
+              "above the 1 kHz Nyquist frequency of the saved histories. The car body, behind two suspension stages, "
+              "carries almost nothing there; frame accelerations on rough track can alias. Set "
+              "`simulation.n_save` in a parameter file to sample finer.", ""]
     lines += ["## Figures", ""]
     lines += [f"- `{name}`: {cap}" for name, cap in rep["figures"].items()]
     for name, why in rep.get("figures_missing", {}).items():

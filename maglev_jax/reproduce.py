@@ -137,6 +137,7 @@ exact gradients only (the full run adds the paper's pattern search, which ends a
 the same optimum with many more simulations); the same 10 modes and solver."""
 
 TABLE3_SPEEDS = (25.0, 50.0, 100.0, 125.0, 140.0)
+SWEEP_CHUNK = 8  # speeds per vmapped call, the default of ``maglev-jax sweep --chunk-size``
 
 
 class _Log:
@@ -187,6 +188,9 @@ class _Runner:
             if ident not in self._profiles:  # the same profile for every suspension: draw it once
                 self._profiles[ident] = gen(jax.random.fold_in(jax.random.PRNGKey(seed), 0))
             profile = self._profiles[ident]
+        from .resolution import check_resolution
+
+        check_resolution(guideway, vehicle, cfg.speed, solver=solver, tail_s=cfg.tail_s, irregularity=profile)
         if solver not in self._jit:
             self._jit[solver] = jax.jit(lambda g, v, V, tail, prof: simulate(
                 g, v, V, tail_s=tail, probes=None, solver=solver, irregularity=prof))
@@ -378,7 +382,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     for n in (1, 2):
         c = runner.cfg(guideway__n_spans=n)
         g, v = c.build()
-        r = speed_sweep(g, v, list(s.sweep_speeds), tail_s=c.tail_s, solver=c.solver())
+        r = speed_sweep(g, v, list(s.sweep_speeds), tail_s=c.tail_s, solver=c.solver(), chunk_size=SWEEP_CHUNK)
         if not r["success"].all():
             from .solve import SolverError
 
