@@ -345,6 +345,7 @@ def cmd_bench(args) -> int:
 def cmd_reproduce(args) -> int:
     from .reproduce import reproduce
 
+    _prepare_out(args)
     try:
         rep = reproduce(args.out, quick=args.quick, progress=True)
     except OSError as e:

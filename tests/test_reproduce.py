@@ -132,6 +132,7 @@ def test_settings_must_contain_the_paper_case(tmp_path):
 def test_cli_reproduce_reports_a_bad_output_directory(tmp_path, capsys):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")
-    assert main(["reproduce", "--quick", "--out", str(blocker / "sub")]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("maglev-jax: error: --out")
+    for out in (blocker, blocker / "sub"):
+        assert main(["reproduce", "--quick", "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("maglev-jax: error: ") and "--out" in err[0], err
