@@ -487,7 +487,7 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
     n, nv, nc = guideway.n_modes, veh.n_dof, veh.n_contacts
     N = 2 * n + 2 * nv
     cn = tab.nodes
-    _check_stability(guideway, V, plan, tail_s, method)
+    _check_stability(guideway, speed, plan, tail_s, method)
     est = plan.n_steps * (N + 4 * n + nv + 2 * nc) * (N + 2 * nc * cn.size) * 8 * 2
     if est > MAX_MAP_BYTES:
         raise ValueError(f"the fast engine's step maps for {plan.n_steps} steps would need about {est / 2**30:.1f} GiB "

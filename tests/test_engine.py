@@ -233,8 +233,11 @@ def test_periodic_profile_fft_equals_direct_sum_and_variance(psd):
 
 def test_non_finite_input_is_a_failure_flag_not_a_number(paper):
     g, car = paper
-    bad = CosineSum(jnp.array([jnp.inf]), jnp.array([0.5]), jnp.array([0.0]))
-    o = jax.jit(lambda: engine.run_fast(g, car, V, bad, dx=0.1, tail_s=0.1))()
+    # traced amplitudes skip the constructor's finiteness check, as inside a study
+    run = jax.jit(lambda a: engine.run_fast(g, car, V, CosineSum(a, jnp.array([0.5]), jnp.array([0.0])), dx=0.05,
+                                            tail_s=0.1))
+    assert bool(run(jnp.array([1e-3]))["success"])
+    o = run(jnp.array([jnp.inf]))
     assert not bool(o["success"])
 
 
