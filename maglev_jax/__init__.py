@@ -43,6 +43,19 @@ from .irregularity import (  # noqa: E402
     sample_profile,
     spectral_profile,
 )
+from .optimize import (  # noqa: E402
+    OptimizationResult,
+    RideObjective,
+    SuspensionDesign,
+    minimize_box,
+    optimization_table_md,
+    optimize_suspension,
+    pareto_front,
+    ride_objective,
+    rough_objective,
+    sensitivities,
+    smooth_objective,
+)
 from .montecarlo import MonteCarloResult, ProfileGenerator, run_metrics, run_study  # noqa: E402
 from .sweep import speed_sweep  # noqa: E402
 from .spectra import FilterPSD, GermanPSD, PowerLaw, make_psd  # noqa: E402
@@ -77,4 +90,6 @@ __all__ = [
     "run_study", "sample_profile", "simple_beam_influence", "simulate", "single_span", "spectra",
     "spectral_profile", "state_space", "static_envelope", "two_span", "two_span_symmetric_roots", "window",
     "yang_yau_case",
+    "OptimizationResult", "RideObjective", "SuspensionDesign", "minimize_box", "optimization_table_md",
+    "optimize_suspension", "pareto_front", "ride_objective", "rough_objective", "sensitivities", "smooth_objective",
 ]

@@ -62,6 +62,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="start:stop:step or a comma-separated list in m/s (default 25:150:5)")
     p.set_defaults(func=cmd_sweep)
 
+    p = sub.add_parser("optimize", help="optimise the suspension for ride comfort (paper section 5.4)")
+    _add_common(p)
+    p.add_argument("--method", choices=("gradient", "pattern", "pattern-vmap"), default="gradient",
+                   help="gradients through the solver, or MATLAB-style pattern search (opportunistic, or complete "
+                        "poll in one vmapped call); default gradient")
+    p.add_argument("--objective", choices=("smooth", "rough"), default="smooth",
+                   help="ride index on the smooth guideway, or its mean over rough realizations (default smooth)")
+    p.add_argument("--realizations", type=int, default=4, metavar="K",
+                   help="rough realizations, fixed keys of roughness.seed (4)")
+    p.add_argument("--design", choices=("paper", "per-frame"), default="paper",
+                   help="four parameters shared by all frames, or four per frame (default paper)")
+    p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="iteration budget")
+    p.set_defaults(func=cmd_optimize)
+
     p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
     p.add_argument("--quick", action="store_true", help="fewer configurations and smaller batches")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object")
@@ -239,6 +253,48 @@ def cmd_sweep(args) -> int:
         print(md, end="")
         if args.out:
             print(f"wrote {args.out}/sweep.md, sweep.csv, sweep.json, max_deflection_vs_speed.png, daf_vs_speed.png")
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    from pathlib import Path
+
+    from .optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
+    from .plots import plot_before_after, plot_optimization_history
+
+    cfg = _load(args)
+    if args.realizations < 1:
+        raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
+    if args.max_iterations is not None and args.max_iterations < 1:
+        raise InputError(f"--max-iterations must be an integer >= 1, got {args.max_iterations}")
+    if args.objective == "rough" and cfg.psd() is None:
+        raise InputError("--objective rough needs roughness.model other than 'smooth' in the parameter file")
+    if cfg.data["vehicle"]["type"] != "maglev-car":
+        raise InputError(f"optimize needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
+    try:
+        res = optimize_suspension(cfg, method=args.method, objective=args.objective, realizations=args.realizations,
+                                  design=args.design, max_iterations=args.max_iterations)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    out = res.to_dict()
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        r0, r1 = resimulate(res, "initial"), resimulate(res, "final")
+        full = {**res.to_dict(history=True), "reductions_pct": response_reductions(r0, r1)}
+        (d / "result.json").write_text(json.dumps(full, indent=2) + "\n")
+        (d / "table.md").write_text(optimization_table_md(res))
+        (d / "params_final.toml").write_text(res.config_final().to_toml())
+        plot_optimization_history(res, d / "history.png")
+        plot_before_after(r0, r1, d)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        print(optimization_table_md(res), end="")
+        print(f"  {res.message}")
+        if args.out:
+            print(f"wrote {args.out}/result.json, table.md, params_final.toml, history.png, "
+                  "car_body_accel_before_after.png, deflection_before_after.png")
     return 0
 
 

@@ -12,7 +12,8 @@ import numpy as np  # noqa: E402
 
 from .vehicle import G  # noqa: E402
 
-__all__ = ["plot_response", "plot_profile_psd", "plot_sweep"]
+__all__ = ["plot_response", "plot_profile_psd", "plot_sweep", "plot_optimization_history", "plot_before_after",
+           "plot_pareto"]
 
 
 def plot_response(response, path, title: str | None = None, probe_labels=None):
@@ -158,3 +159,122 @@ def plot_sweep(results: dict, path_deflection, path_daf, paper=None):
         plt.close(fig)
         out.append(Path(path))
     return tuple(out)
+
+
+def plot_optimization_history(result, path, others=()):
+    """Objective against iteration (like the paper's Fig. 20), and against the
+    number of simulations, for one or several optimisation runs.
+
+    Arguments:
+        result: an :class:`~maglev_jax.optimize.OptimizationResult`.
+        path: output PNG file.
+        others: more results drawn on the same axes (e.g. the other method).
+
+    Returns:
+        The path written.
+    """
+    runs = [result, *others]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for r in runs:
+        it = [h["iteration"] for h in r.history]
+        f = [h["objective"] for h in r.history]
+        n = [h["n_simulations"] for h in r.history]
+        label = f"{r.method} ({r.n_iterations} it., {r.n_simulations:.0f} sims, {r.wall_s:.1f} s)"
+        axes[0].plot(it, f, marker="o", ms=3, label=label)
+        axes[1].plot(n, f, marker="o", ms=3, label=r.method)
+    axes[0].set_xlabel("iteration")
+    axes[1].set_xlabel("simulations (gradient evaluations counted at their measured cost)")
+    for ax in axes:
+        ax.set_ylabel("objective: ride index f_R (m/s²)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[0].set_title("Objective function at each iteration")
+    axes[1].set_title("Objective against simulation cost")
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_before_after(resp_initial, resp_final, path_or_dir, labels=("initial (Table 5)", "optimised")):
+    """Car-end vertical acceleration (Fig. 21) and guideway midspan deflection
+    (Fig. 22) with the initial and the optimised suspension.
+
+    Arguments:
+        resp_initial, resp_final: :class:`~maglev_jax.response.Response` of the two runs.
+        path_or_dir: a ``.png`` file (both panels in one figure), or a directory
+            receiving ``car_body_accel_before_after.png`` and
+            ``deflection_before_after.png``.
+        labels: legend labels of the two runs.
+
+    Returns:
+        The list of paths written.
+    """
+    target = Path(path_or_dir)
+    one = target.suffix.lower() == ".png"
+    panels = []
+
+    def accel(ax):
+        for r, lab, ls in ((resp_initial, labels[0], "-"), (resp_final, labels[1], "-")):
+            ends = np.asarray(r.car_end_accel)[:, 0, 0] / G
+            ax.plot(np.asarray(r.t), ends, ls, lw=0.9, label=f"{lab}: peak {np.max(np.abs(ends)):.4f} g")
+        ax.set_ylabel("front-end car-body acceleration (g, down +)")
+        ax.set_title("Vertical acceleration of the end of the car body")
+
+    def defl(ax):
+        for r, lab in ((resp_initial, labels[0]), (resp_final, labels[1])):
+            d = 1e3 * np.asarray(r.deflection)
+            k = int(np.argmax(np.max(d, axis=0)))
+            ax.plot(np.asarray(r.t), d[:, k], lw=0.9,
+                    label=f"{lab}: midspan {k + 1}, peak {np.max(d[:, k]):.4f} mm")
+        ax.set_ylabel("guideway deflection (mm, down +)")
+        ax.set_title("Guideway deflection at the midspan of the largest peak")
+
+    if one:
+        fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True, constrained_layout=True)
+        panels.append((fig, axes, target))
+        accel(axes[0])
+        defl(axes[1])
+    else:
+        for fn, name in ((accel, "car_body_accel_before_after.png"), (defl, "deflection_before_after.png")):
+            fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+            fn(ax)
+            panels.append((fig, [ax], target / name))
+    out = []
+    for fig, axes, path in panels:
+        for ax in axes:
+            ax.grid(alpha=0.3)
+            ax.legend(loc="best", fontsize=8)
+        axes[-1].set_xlabel("time (s)")
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+        out.append(Path(path))
+    return out
+
+
+def plot_pareto(front, path):
+    """Ride index against the second measure of :func:`~maglev_jax.optimize.pareto_front`.
+
+    Returns:
+        The path written.
+    """
+    f, s, nd = (np.asarray(front[k]) for k in ("ride_index", "secondary", "nondominated"))
+    fig, ax = plt.subplots(figsize=(6.5, 4.5), constrained_layout=True)
+    ax.plot(1e3 * s[nd], f[nd], "o-", label="non-dominated")
+    if np.any(~nd):
+        ax.plot(1e3 * s[~nd], f[~nd], "x", color="0.5", label="dominated")
+    f0, s0 = front["initial"]
+    ax.plot(1e3 * s0, f0, "k*", ms=10, label="initial (Table 5)")
+    for fi, si, w in zip(f, s, np.asarray(front["weights"])):
+        ax.annotate(f"w={w:.2f}", (1e3 * si, fi), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    name = "peak air-gap variation" if front["secondary_name"] == "air_gap" else "peak guideway deflection"
+    ax.set_xlabel(f"{name} (mm)")
+    ax.set_ylabel("ride index f_R (m/s²)")
+    ax.set_title(f"Pareto front: ride index vs {name}")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
