@@ -741,19 +741,21 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             times.append(time.perf_counter())
             return v
 
-        opts = dict(complete_poll=(method == "pattern-vmap"), batch_fun=batch_fun, max_iterations=max_iterations)
+        def on_iteration(h):
+            n = h["n_evaluations"]
+            history.append({"iteration": h["iteration"], "objective": h["fun"], "params": space.as_dict(h["x"], base),
+                            "n_simulations": float(n * K),
+                            "wall_s": (times[n - 1] - clock["t0"]) if n > 1 else 0.0,
+                            "mesh_size": h["mesh_size"]})
+            if progress:
+                progress(history[-1])
+
+        opts = dict(complete_poll=(method == "pattern-vmap"), batch_fun=batch_fun, max_iterations=max_iterations,
+                    callback=on_iteration)
         opts.update(pattern_options or {})
         clock["t0"] = time.perf_counter()
         res = pattern_search(fun, x0, lo, hi, **opts)
         wall = time.perf_counter() - clock["t0"]
-        for h in res.history:
-            n = h["n_evaluations"]
-            history.append({"iteration": h["iteration"], "objective": h["fun"], "params": space.as_dict(h["x"], base),
-                            "n_simulations": float(n * K),
-                            "wall_s": (times[n - 1] - clock["t0"]) if n - 1 < len(times) and n > 1 else 0.0,
-                            "mesh_size": h["mesh_size"]})
-            if progress:
-                progress(history[-1])
         x_final, f_final, n_it, n_ev, msg = res.x, res.fun, res.n_iterations, res.n_evaluations, res.message
         n_sim = float(n_ev * K)
 

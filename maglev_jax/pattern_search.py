@@ -95,6 +95,7 @@ def pattern_search(
     max_evaluations: int | None = None,
     complete_poll: bool = False,
     batch_fun: Callable[[np.ndarray], np.ndarray] | None = None,
+    callback: Callable[[dict], None] | None = None,
 ) -> PatternSearchResult:
     """Minimise ``fun`` over the box ``[lower, upper]`` by generalized pattern search.
 
@@ -139,6 +140,8 @@ def pattern_search(
             ``complete_poll=True`` each poll set is evaluated in one call
             (``UseVectorized``); it gives the same result as ``fun``. Ignored for
             opportunistic polling, which is sequential by nature.
+        callback: optional, called with each history entry (the start point
+            first) as soon as it is recorded, e.g. to report progress.
 
     Returns:
         A :class:`PatternSearchResult` with the best point, its value, the
@@ -196,6 +199,8 @@ def pattern_search(
     history = [
         {"iteration": 0, "fun": f, "mesh_size": mesh, "x": to_x(u), "n_evaluations": n_eval, "success": False}
     ]
+    if callback is not None:
+        callback(history[-1])
     message = ""
 
     while True:
@@ -254,6 +259,8 @@ def pattern_search(
                 "success": success,
             }
         )
+        if callback is not None:
+            callback(history[-1])
         if converged:
             message = (
                 f"step below step_tolerance {step_tolerance:.3g} and change in f below "

@@ -33,7 +33,14 @@ def main(argv=None):
     p.add_argument("--max-iterations", type=int, default=None, help="budget of every method")
     p.add_argument("--pattern-max-evaluations", type=int, default=None, help="evaluation budget of pattern search")
     p.add_argument("--out", metavar="DIR", required=True)
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     args = p.parse_args(argv)
+
+    def progress(e):
+        if not args.quiet:
+            print(f"  it {e['iteration']:4d}  f = {e['objective']:.8g}  sims {e['n_simulations']:8.1f}  "
+                  f"{e['wall_s']:8.1f} s", file=sys.stderr, flush=True)
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = load_config(args.params)
@@ -42,7 +49,7 @@ def main(argv=None):
         opts = {"max_evaluations": args.pattern_max_evaluations} if method != "gradient" else None
         r = optimize_suspension(cfg, method=method, objective=args.objective, realizations=args.realizations,
                                 design=args.design, n_cars=args.n_cars, max_iterations=args.max_iterations,
-                                pattern_options=opts)
+                                pattern_options=opts, progress=progress)
         (out / f"{method}.json").write_text(json.dumps(r.to_dict(history=True), indent=2) + "\n")
         (out / f"{method}_table.md").write_text(optimization_table_md(r))
         print(json.dumps(r.to_dict(), indent=2), flush=True)

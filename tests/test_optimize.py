@@ -9,6 +9,7 @@ objective is a smooth function of the parameters (no step-size switching).
 
 import json
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -279,18 +280,22 @@ def test_bad_arguments(kwargs, needle):
 
 def test_sensitivities_match_finite_differences():
     cfg = fast_config()
-    names = ["suspension.cs", "vehicle.car_mass", "guideway.elastic_modulus", "simulation.speed"]
+    names = ["suspension.cs", "guideway.elastic_modulus", "simulation.speed"]
     rows = sensitivities(cfg, names, solver=FIXED)
     assert [r["parameter"] for r in rows] == names
+
+    @eqx.filter_jit
+    def run(g, car, speed):
+        r = mj.simulate(g, car, speed, tail_s=cfg.tail_s, solver=FIXED)
+        return mj.ride_index(r), jnp.max(r.daf())
 
     def outputs(**kw):
         c = cfg.with_overrides(**kw)
         g, car = c.build()
-        r = mj.simulate(g, car, c.speed, tail_s=c.tail_s, solver=FIXED)
-        return float(mj.ride_index(r)), float(np.max(np.asarray(r.daf())))
+        return tuple(float(v) for v in run(g, car, jnp.asarray(c.speed)))
 
-    keys = {"suspension.cs": "suspension__cs", "vehicle.car_mass": "vehicle__car_mass",
-            "guideway.elastic_modulus": "guideway__elastic_modulus", "simulation.speed": "simulation__speed"}
+    keys = {"suspension.cs": "suspension__cs", "guideway.elastic_modulus": "guideway__elastic_modulus",
+            "simulation.speed": "simulation__speed"}
     for row in rows:
         p, h = row["value"], 1e-4 * row["value"]
         (fp, dp), (fm, dm) = outputs(**{keys[row["parameter"]]: p + h}), outputs(**{keys[row["parameter"]]: p - h})

@@ -184,3 +184,11 @@ def test_bad_inputs(kwargs, name):
     args.update(kwargs)
     with pytest.raises(ValueError, match=name):
         pattern_search(sphere, args.pop("x0"), args.pop("lower"), args.pop("upper"), **args)
+
+
+def test_callback_sees_every_history_entry_as_recorded():
+    seen = []
+    r = pattern_search(booth, [0.0, 0.0], [-10.0, -10.0], [10.0, 10.0], callback=lambda h: seen.append(dict(h)))
+    assert len(seen) == len(r.history) == r.n_iterations + 1
+    for a, b in zip(seen, r.history, strict=True):
+        assert a["iteration"] == b["iteration"] and a["fun"] == b["fun"] and a["n_evaluations"] == b["n_evaluations"]
