@@ -33,8 +33,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -44,6 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._checks import check_finite, check_int, check_positive
+from ._io import atomic_savez, atomic_write_text
 from .irregularity import Smooth, filter_profile, sample_profile, spectral_profile
 from .metrics import ride_metrics
 from .solve import SolverConfig, simulate
@@ -156,31 +155,6 @@ class MonteCarloResult:
     stats: dict
     wall_s: float
     n_computed_chunks: int
-
-
-def _atomic_write(path: Path, write, mode: str):
-    """Write through a temporary file in the same directory, then rename: a reader
-    (or a resumed study) sees either the whole file or none."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _atomic_save_npz(path: Path, **arrays):
-    _atomic_write(path, lambda f: np.savez(f, **arrays), "wb")
-
-
-def _atomic_write_text(path: Path, text: str):
-    _atomic_write(path, lambda f: f.write(text), "w")
 
 
 def _batched(fn, n_dev):
@@ -402,7 +376,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
             from ._io import run_metadata
 
             meta = run_metadata(seed=seed, command="run_study")
-            _atomic_write_text(meta_path, json.dumps({
+            atomic_write_text(meta_path, json.dumps({
                 "identity": ident, "maglev_jax_version": __version__, "jax_version": jax.__version__,
                 "diffrax_version": meta["diffrax_version"], "created": meta["created"], "metadata": meta},
                 indent=2))
@@ -447,7 +421,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
                 res = jax.device_get(batched(V, keys))
             res = {k: np.asarray(v)[: idx.size] for k, v in res.items()}
             if path is not None:
-                _atomic_save_npz(path, **res)
+                atomic_savez(path, **res)
             results[(s, r0)] = res
             n_done += 1
             bar.update(1)
