@@ -164,18 +164,18 @@ def test_convergence_order_of_the_histories(paper):
 def test_other_models_match_diffrax(case):
     if case == "sprung-mass":
         g, veh, speed = mj.yang_yau_case(n_modes=6)
-        tail = 0.2
+        tail, dx = 0.2, 0.01  # slow: the top mode sets the step (ω_max Δt ≤ 0.5)
     elif case == "moving-forces":
         g = mj.single_span(24.768, 35.6841e9, 0.5432, 3470.9, damping_ratio=0.0, n_modes=6)
         veh = mj.MovingForces([1e5, 1e5], [0.0, 6.0])
-        speed, tail = 80.0, 0.3
+        speed, tail, dx = 80.0, 0.3, 0.02
     else:
         g = mj.multi_span([20.0, 31.7, 25.3], 35.6841e9, 0.5432, 3470.9, 0.006, n_modes=6)
         veh = mj.paper_car(n_cars=2)
-        speed, tail = 110.0, 0.3
+        speed, tail, dx = 110.0, 0.3, 0.02
     prof = CosineSum(jnp.array([1e-3, 4e-4]), jnp.array([0.31, 1.7]), jnp.array([0.2, 1.1]))
     irr = None if case == "moving-forces" else prof
-    plan = engine.step_plan(g, veh, 0.02, tail_s=tail, max_speed=speed)
+    plan = engine.step_plan(g, veh, dx, tail_s=tail, max_speed=speed)
     ref = mj.simulate(g, veh, speed, irregularity=irr, tail_s=plan.tail_duration(speed, tail), solver=TIGHT)
     o = jax.jit(lambda: engine.run_fast(g, veh, speed, irr, tail_s=tail, plan=plan))()
     rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
