@@ -25,7 +25,7 @@ from .guideway import AbstractGuideway
 from .irregularity import Irregularity, Smooth
 from .vehicle import VehicleSystem, assemble
 
-__all__ = ["CoupledSystem", "State"]
+__all__ = ["CoupledSystem", "State", "accel_rows"]
 
 State = tuple  # (q, q̇, Y, Ẏ)
 
@@ -143,3 +143,46 @@ class CoupledSystem(eqx.Module):
         _, qd, _, Yd = state
         qdd, Ydd, _ = self.accelerations(t, state, on)
         return (qd, qdd, Yd, Ydd)
+
+
+def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
+    r"""The same equations (eq. 28 and eq. 35 with the primary force above) as a
+    linear system in the state, for contact mode shapes ``phi``, ``dphi`` ``(n_c, n)``
+    (zero off the beam) — the form the fast engine (:mod:`maglev_jax.engine`) steps.
+
+    The state is ``z = (q, q̇, Y, Ẏ)``; the rows of ``q`` and ``Y`` are the identity
+    on ``q̇`` and ``Ẏ``, the others are ``(q̈, Ÿ) = A_acc z + b_acc + G_acc r`` with
+    ``r = (h(x_i), h'(x_i))_i``. :meth:`CoupledSystem.accelerations` evaluates them
+    directly; tests/test_coupled.py checks that both agree.
+
+    Returns:
+        ``(A_acc, b_acc, G_acc)``: ``(n + n_v, N)``, ``(n + n_v,)``, ``(n + n_v, 2 n_c)``.
+    """
+    n = guideway.n_modes
+    nv = veh.n_dof
+    nc = veh.n_contacts
+    omega = guideway.frequencies()
+    inv_m = 1.0 / guideway.modal_masses()
+    zeta = guideway.damping_ratios()
+    zq = jnp.zeros((n, 2 * nv))
+    Aq = jnp.concatenate([-jnp.diag(omega**2), -jnp.diag(2.0 * zeta * omega), zq], 1)  # (n, N)
+    bq = inv_m * (phi.T @ veh.weights)
+    Gq = jnp.zeros((n, 2 * nc))
+    if not veh.has_dofs:
+        return Aq, bq, Gq
+    kp, cp = veh.kp, veh.cp
+    E = veh.input_matrix()  # (nv, nc)
+    z_nc = jnp.zeros((nc, nv))
+    Jy = jnp.concatenate([phi, jnp.zeros((nc, n)), z_nc, z_nc], 1)  # y_i
+    Jyd = jnp.concatenate([V * dphi, phi, z_nc, z_nc], 1)  # total derivative ẏ_i
+    JY = jnp.concatenate([jnp.zeros((nc, 2 * n)), E.T, z_nc], 1)
+    JYd = jnp.concatenate([jnp.zeros((nc, 2 * n)), z_nc, E.T], 1)
+    Fz = kp[:, None] * (JY - Jy) + cp[:, None] * (JYd - Jyd)  # F_i = Fz z + Fr r
+    Fr = jnp.concatenate([-jnp.diag(kp), -V * jnp.diag(cp)], 1)
+    Minv = jnp.linalg.inv(veh.M)
+    Uz = kp[:, None] * Jy + cp[:, None] * Jyd  # u_i = Uz z − Fr r   (eq. 35)
+    Aq = Aq + inv_m[:, None] * (phi.T @ Fz)
+    Gq = inv_m[:, None] * (phi.T @ Fr)
+    AY = Minv @ (E @ Uz) - jnp.concatenate([jnp.zeros((nv, 2 * n)), Minv @ veh.K, Minv @ veh.C], 1)
+    GY = -Minv @ (E @ Fr)
+    return (jnp.concatenate([Aq, AY]), jnp.concatenate([bq, jnp.zeros(nv)]), jnp.concatenate([Gq, GY]))

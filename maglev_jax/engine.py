@@ -58,8 +58,9 @@ import numpy as np
 from ._checks import check_positive, is_concrete
 from .guideway import AbstractGuideway
 from .irregularity import PeriodicProfile, Smooth
+from .coupling import accel_rows
 from .response import static_envelope
-from .vehicle import VehicleSystem, assemble
+from .vehicle import assemble
 
 __all__ = ["StepPlan", "StepMaps", "step_plan", "default_dx", "build_maps", "run_maps", "run_batch", "run_fast",
            "RK4", "RK6", "TABLEAUS", "FAST_METRICS"]
@@ -229,47 +230,6 @@ def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA
 # ---------------------------------------------------------------------------
 # the affine step map
 # ---------------------------------------------------------------------------
-
-
-def _accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
-    r"""The acceleration rows of eq. (1) for contact mode shapes ``phi``, ``dphi``
-    ``(n_c, n)``.
-
-    The state is ``z = (q, q̇, Y, Ẏ)``; the rows of ``q`` and ``Y`` are the identity
-    on ``q̇`` and ``Ẏ``, the others are ``(q̈, Ÿ) = A_acc z + b_acc + G_acc r`` with
-    ``r = (h(x_i), h'(x_i))_i``.
-
-    Returns:
-        ``(A_acc, b_acc, G_acc)``: ``(n + n_v, N)``, ``(n + n_v,)``, ``(n + n_v, 2 n_c)``.
-    """
-    n = guideway.n_modes
-    nv = veh.n_dof
-    nc = veh.n_contacts
-    omega = guideway.frequencies()
-    inv_m = 1.0 / guideway.modal_masses()
-    zeta = guideway.damping_ratios()
-    zq = jnp.zeros((n, 2 * nv))
-    Aq = jnp.concatenate([-jnp.diag(omega**2), -jnp.diag(2.0 * zeta * omega), zq], 1)  # (n, N)
-    bq = inv_m * (phi.T @ veh.weights)
-    Gq = jnp.zeros((n, 2 * nc))
-    if not veh.has_dofs:
-        return Aq, bq, Gq
-    kp, cp = veh.kp, veh.cp
-    E = veh.input_matrix()  # (nv, nc)
-    z_nc = jnp.zeros((nc, nv))
-    Jy = jnp.concatenate([phi, jnp.zeros((nc, n)), z_nc, z_nc], 1)  # y_i
-    Jyd = jnp.concatenate([V * dphi, phi, z_nc, z_nc], 1)  # total derivative ẏ_i
-    JY = jnp.concatenate([jnp.zeros((nc, 2 * n)), E.T, z_nc], 1)
-    JYd = jnp.concatenate([jnp.zeros((nc, 2 * n)), z_nc, E.T], 1)
-    Fz = kp[:, None] * (JY - Jy) + cp[:, None] * (JYd - Jyd)  # F_i = Fz z + Fr r
-    Fr = jnp.concatenate([-jnp.diag(kp), -V * jnp.diag(cp)], 1)
-    Minv = jnp.linalg.inv(veh.M)
-    Uz = kp[:, None] * Jy + cp[:, None] * Jyd  # u_i = Uz z − Fr r   (eq. 35)
-    Aq = Aq + inv_m[:, None] * (phi.T @ Fz)
-    Gq = inv_m[:, None] * (phi.T @ Fr)
-    AY = Minv @ (E @ Uz) - jnp.concatenate([jnp.zeros((nv, 2 * n)), Minv @ veh.K, Minv @ veh.C], 1)
-    GY = -Minv @ (E @ Fr)
-    return (jnp.concatenate([Aq, AY]), jnp.concatenate([bq, jnp.zeros(nv)]), jnp.concatenate([Gq, GY]))
 
 
 def _full_rows(acc, n, nv, zero_kin):
@@ -502,10 +462,10 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
     xs = xk[:-1, None] + np.diff(xk)[:, None] * cn  # (K, nn)
     on = np.broadcast_to(plan.on[:, None, :], (K, nn, nc))
     phi, dphi = guideway.mode_shapes(jnp.asarray(xs[..., None] - d), jnp.asarray(on))  # (K, nn, nc, n)
-    rows = jax.vmap(jax.vmap(lambda p, dp: _accel_rows(guideway, veh, V, p, dp)))
+    rows = jax.vmap(jax.vmap(lambda p, dp: accel_rows(guideway, veh, V, p, dp)))
     Aa, ba, Ga = rows(phi, dphi)  # (K, nn, n+nv, N), (K, nn, n+nv), (K, nn, n+nv, 2nc)
     z0 = jnp.zeros((nc, n))
-    Aat, bat, Gat = _accel_rows(guideway, veh, V, z0, z0)
+    Aat, bat, Gat = accel_rows(guideway, veh, V, z0, z0)
 
     def forcing(ba_, Ga_):  # columns [b | G] in full state rows
         acc = jnp.concatenate([ba_[..., None], Ga_], -1)

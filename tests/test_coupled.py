@@ -121,3 +121,32 @@ tail_s = 0.3
     peak_ref = np.asarray(mj.grid_max(jnp.asarray(o["deflection"])))
     np.testing.assert_allclose(r.max_deflection(), peak_ref, rtol=5e-3)
     assert rel(r.car_body_accel, o["car_body_accel"]) < 5e-3
+
+
+@pytest.mark.parametrize("vehicle", ["car", "train", "sprung", "forces"])
+def test_linear_rows_equal_the_direct_accelerations(vehicle):
+    """coupling.accel_rows (the linear form the fast engine steps) and
+    CoupledSystem.accelerations give the same q̈, Ÿ for a random state, profile and
+    contact positions (some contacts off the beam), to round-off."""
+    from maglev_jax.coupling import CoupledSystem, accel_rows
+    from maglev_jax.irregularity import CosineSum
+
+    g = mj.paper_guideway(n_spans=2, n_modes=6)
+    veh = {"car": mj.paper_car(), "train": mj.paper_car(n_cars=2), "sprung": mj.yang_yau_case(n_modes=6)[1],
+           "forces": mj.MovingForces([1e5, 2e5], [0.0, 5.0])}[vehicle]
+    prof = CosineSum(jnp.array([1e-3, 3e-4]), jnp.array([0.4, 2.1]), jnp.array([0.3, 1.2]))
+    V, t = 123.0, 0.21
+    sys_ = CoupledSystem(g, veh, V, prof)
+    rng = np.random.default_rng(1)
+    n, nv = g.n_modes, sys_.vehicle.n_dof
+    z = rng.normal(size=2 * n + 2 * nv) * 1e-3
+    state = (jnp.asarray(z[:n]), jnp.asarray(z[n:2 * n]), jnp.asarray(z[2 * n:2 * n + nv]), jnp.asarray(z[2 * n + nv:]))
+    on = sys_.on_guideway(t)
+    qdd, Ydd, _ = sys_.accelerations(t, state, on)
+    x = sys_.contact_positions(t)
+    phi, dphi = g.mode_shapes(x, on)
+    h, dh = prof(x)
+    A, b, G = accel_rows(g, sys_.vehicle, V, phi, dphi)
+    acc = A @ jnp.asarray(z) + b + G @ jnp.concatenate([h, dh])
+    direct = jnp.concatenate([qdd, Ydd])
+    assert np.allclose(np.asarray(acc), np.asarray(direct), rtol=1e-10, atol=1e-10 * float(jnp.max(jnp.abs(direct))))
