@@ -281,8 +281,6 @@ def cmd_sweep(args) -> int:
         raise InputError(msg) from None
     if cfg.probes is not None:
         raise InputError("simulation.probes cannot be used with sweep over several span counts; leave it out")
-    if args.chunk_size is None:
-        args.chunk_size = 256 if args.engine == "fast" else 16
     if args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.resume and not args.out:
