@@ -240,8 +240,7 @@ def _gradients(g, car, V, log):
 
     def ride(p, adjoint):
         sus = paper_suspension(kp=p[0], cp=p[1], ks=p[2], cs=p[3])
-        # DirectAdjoint's cost grows with max_steps: bound it near the steps one segment needs
-        solver = SolverConfig(adjoint=adjoint, max_steps=200_000 if adjoint == "reverse" else 8192)
+        solver = SolverConfig(adjoint=adjoint)
         return ride_index(simulate(g, paper_car(suspension=sus), V, solver=solver))
 
     p0 = jnp.array([2.95e7, 537500.0, 170300.0, 21150.0])

@@ -29,7 +29,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-import scipy.signal
 
 from ._checks import check_int, check_positive, check_range, is_concrete
 
@@ -382,6 +381,8 @@ def welch_psd(x, dt, nperseg: int, noverlap: int | None = None, window="hann"):
     nperseg = check_int("nperseg", nperseg, 2, n)
     noverlap = nperseg // 2 if noverlap is None else check_int("noverlap", noverlap, 0, nperseg - 1)
     if isinstance(window, (str, tuple)):
+        import scipy.signal  # imported here: the command-line start-up does not need it
+
         win = scipy.signal.get_window(window, nperseg)
     else:
         win = np.asarray(window, dtype=float)

@@ -63,6 +63,7 @@ __all__ = [
     "objective_from_config",
     "evaluate_design",
     "value_and_grad_design",
+    "GRADIENT_MODES",
     "evaluate_designs",
     "design_terms",
     "minimize_box",
@@ -351,10 +352,62 @@ def evaluate_design(objective: RideObjective, design: SuspensionDesign, x):
     return objective(design.suspension(x, objective.car.suspension))
 
 
+GRADIENT_MODES = ("auto", "forward", "reverse")
+FORWARD_MODE_MAX_VARIABLES = 8
+"""``gradient_mode="auto"`` differentiates in forward mode up to this many design
+variables (one tangent per variable, cheaper to compile and, for the paper's 4
+variables, to run), in reverse mode above."""
+
+
+def _gradient_mode(mode: str, n_variables: int) -> str:
+    _check_choice("gradient_mode", mode, GRADIENT_MODES)
+    if mode == "auto":
+        return "forward" if n_variables <= FORWARD_MODE_MAX_VARIABLES else "reverse"
+    return mode
+
+
+def _with_adjoint(objective: RideObjective, mode: str) -> RideObjective:
+    """The objective with its solver's adjoint set for ``mode`` differentiation."""
+    if objective.solver.adjoint == mode:
+        return objective
+    return dataclasses.replace(objective, solver=dataclasses.replace(objective.solver, adjoint=mode))
+
+
 @eqx.filter_jit
-def value_and_grad_design(objective: RideObjective, design: SuspensionDesign, x):
-    """``(J, ∂J/∂x)`` at the design vector ``x``, reverse mode through the solver."""
-    return jax.value_and_grad(lambda y: objective(design.suspension(y, objective.car.suspension)))(x)
+def _terms_and_grad(objective: RideObjective, design: SuspensionDesign, x, mode: str = "reverse"):
+    """``(terms, ∂J/∂x)``: :meth:`RideObjective.terms` at ``x`` with the
+    gradient of its objective ``J``, in ``mode`` (``"forward"``: one tangent per
+    variable through ``diffrax.ForwardMode``; ``"reverse"``: recursive
+    checkpointing)."""
+    objective = _with_adjoint(objective, mode)
+
+    def fun(y):
+        t = objective.terms(design.suspension(y, objective.car.suspension))
+        return jnp.where(t["success"], t["objective"], jnp.nan), t
+
+    if mode == "reverse":
+        (_, terms), g = jax.value_and_grad(fun, has_aux=True)(x)
+        return terms, g
+    _, g, terms = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,), has_aux=True))(jnp.eye(x.shape[0], dtype=x.dtype))
+    return jax.tree_util.tree_map(lambda a: a[0], terms), g
+
+
+def value_and_grad_design(objective: RideObjective, design: SuspensionDesign, x, mode: str = "reverse"):
+    """``(J, ∂J/∂x)`` at the design vector ``x`` through the solver.
+
+    Arguments:
+        objective, design: the problem.
+        x: design vector ``(N,)``.
+        mode: ``"reverse"`` (``jax.grad``, cost independent of ``N``),
+            ``"forward"`` (``N`` tangents, ``diffrax.ForwardMode``) or
+            ``"auto"`` (forward up to :data:`FORWARD_MODE_MAX_VARIABLES` variables).
+
+    Returns:
+        ``J`` (NaN where the solver failed) and its gradient ``(N,)``.
+    """
+    x = jnp.asarray(x, float)
+    terms, g = _terms_and_grad(objective, design, x, _gradient_mode(mode, int(x.shape[0])))
+    return jnp.where(terms["success"], terms["objective"], jnp.nan), g
 
 
 @eqx.filter_jit
@@ -409,7 +462,8 @@ def minimize_box(value_and_grad: Callable, u0, *, max_iterations=100, gtol=1e-6,
         Dict with ``u``, ``f``, ``grad``, ``grad_norm`` (projected, ∞-norm),
         ``n_iterations``, ``n_evaluations`` (calls of ``value_and_grad``), ``message``.
     """
-    opt = optax.scale_by_lbfgs(memory_size=int(memory))
+    lbfgs = optax.scale_by_lbfgs(memory_size=int(memory))
+    opt = optax.GradientTransformation(jax.jit(lbfgs.init), jax.jit(lbfgs.update))  # one compile, no eager dispatch
     u = _project(np.asarray(u0, float))
 
     def call(p):
@@ -499,6 +553,9 @@ class OptimizationResult:
             realizations, a gradient evaluation counted as ``grad_cost_ratio``
             simulations (its measured wall-time cost).
         wall_s: wall time of the search (s), compilation excluded (``compile_s``).
+        total_s: wall time of the whole call (s): set-up, compilation, the cost
+            measurement, the search and the final terms.
+        gradient_mode: ``"forward"`` or ``"reverse"`` (gradient method), else ``None``.
         history: one dict per iteration (0 = start): ``iteration``, ``objective``,
             ``params``, ``grad_norm`` (gradient method), ``n_simulations``, ``wall_s``.
         objective: ``"smooth"`` or ``"rough"``; design: ``"paper"`` or ``"per-frame"``.
@@ -533,6 +590,8 @@ class OptimizationResult:
     config: object = None
     design_space: object = None
     solver: object = None
+    gradient_mode: str | None = None
+    total_s: float = 0.0
 
     def suspension_final(self) -> Suspension:
         """The final suspension (per-frame arrays), to re-simulate."""
@@ -577,6 +636,8 @@ class OptimizationResult:
             "n_evaluations": self.n_evaluations,
             "grad_cost_ratio": self.grad_cost_ratio,
             "compile_s": self.compile_s,
+            "total_s": self.total_s,
+            "gradient_mode": self.gradient_mode,
             "message": self.message,
             "terms_initial": self.terms_initial,
             "terms_final": self.terms_final,
@@ -610,7 +671,7 @@ def _check_choice(name, value, allowed):
 def optimize_suspension(config=None, *, method="gradient", objective="smooth", realizations=4, seed=None,
                         design="paper", n_cars=None, max_iterations=None, names=SUSPENSION_PARAMETERS,
                         bounds=None, gtol=1e-6, ftol=1e-10, pattern_options=None, measure_cost=True, solver=None,
-                        progress: Callable | None = None, **penalties) -> OptimizationResult:
+                        gradient_mode="auto", progress: Callable | None = None, **penalties) -> OptimizationResult:
     """Optimise the suspension of a configuration's car for ride comfort.
 
     Arguments:
@@ -634,6 +695,9 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             :func:`~maglev_jax.pattern_search.pattern_search`.
         measure_cost: time one forward run and one value-and-gradient run
             (compiled) to count gradient evaluations in simulations.
+        gradient_mode: ``"auto"`` (forward mode up to
+            :data:`FORWARD_MODE_MAX_VARIABLES` variables, reverse above),
+            ``"forward"`` or ``"reverse"``.
         progress: called with each history entry as it is recorded.
         solver: a :class:`~maglev_jax.solve.SolverConfig` instead of the config's.
         **penalties: ``air_gap_weight``, ``deflection_weight``, ``air_gap_limit``,
@@ -648,7 +712,9 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
     """
     from .config import load_config
 
+    t_start = time.perf_counter()
     _check_choice("method", method, METHODS)
+    _check_choice("gradient_mode", gradient_mode, GRADIENT_MODES)
     _check_choice("objective", objective, OBJECTIVES)
     _check_choice("design", design, DESIGNS)
     cfg = load_config(None) if config is None else config
@@ -666,12 +732,21 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
         raise ValueError(f"initial suspension values outside the bounds: {', '.join(bad)}; "
                          f"bounds {dict(zip(space.names, space.bounds))}")
     K = obj.n_realizations
+    mode = _gradient_mode(gradient_mode, space.n_variables) if method == "gradient" else None
 
-    def f_jit(o, x):
-        return evaluate_design(o, space, x)
+    def f_jit(o, x):  # one compiled forward run serves the search, the terms and the cost measurement
+        t = design_terms(o, space, x)
+        return jnp.where(t["success"], t["objective"], jnp.nan)
+
+    def vg_jit(o, x):
+        return _terms_and_grad(o, space, x, mode)
 
     t0 = time.perf_counter()
-    f0 = float(f_jit(obj, jnp.asarray(x0)))
+    if method == "gradient":  # the first gradient evaluation gives the initial value
+        terms0, g0 = jax.block_until_ready(vg_jit(obj, jnp.asarray(x0)))
+        f0 = float(jnp.where(terms0["success"], terms0["objective"], jnp.nan))
+    else:
+        f0 = float(f_jit(obj, jnp.asarray(x0)))
     compile_s = time.perf_counter() - t0
     if not np.isfinite(f0):
         raise SolverError("the solver did not finish the window at the initial point; raise simulation.max_steps")
@@ -691,19 +766,23 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
     ratio = None
     width = hi - lo
     if method == "gradient":
-        def vg_jit(o, x):
-            return value_and_grad_design(o, space, x)
-
-        t0 = time.perf_counter()
-        jax.block_until_ready(vg_jit(obj, jnp.asarray(x0)))
-        compile_s += time.perf_counter() - t0
         if measure_cost:
             xm = jnp.asarray(x0)
-            ratio = _time(vg_jit, obj, xm) / _time(f_jit, obj, xm)
+            t0 = time.perf_counter()
+            jax.block_until_ready(f_jit(obj, xm))
+            compile_s += time.perf_counter() - t0
+            ratio = _time(vg_jit, obj, xm, repeat=1) / _time(f_jit, obj, xm)
         cost = (ratio if ratio is not None else 1.0) * K
+        start = {"x": np.asarray(x0, float), "out": (terms0, g0)}
 
         def vg(u):
-            v, g = vg_jit(obj, jnp.asarray(lo + u * width))
+            x = lo + u * width
+            if start and np.allclose(x, start["x"], rtol=1e-14, atol=0.0):  # the start point: already evaluated
+                terms, g = start.pop("out")
+                start.clear()
+            else:
+                terms, g = vg_jit(obj, jnp.asarray(x))
+            v = jnp.where(terms["success"], terms["objective"], jnp.nan)
             return float(v) / f0, np.asarray(g) * width / f0
 
         clock["t0"] = time.perf_counter()
@@ -769,7 +848,8 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
                                                                      else seed),
         n_evaluations=int(n_ev), grad_cost_ratio=ratio, compile_s=float(compile_s), message=msg,
         terms_initial=_terms(obj, space, x0), terms_final=_terms(obj, space, x_final),
-        config=cfg, design_space=space, solver=obj.solver,
+        config=cfg, design_space=space, solver=obj.solver, gradient_mode=mode,
+        total_s=time.perf_counter() - t_start,
     )
 
 

@@ -46,8 +46,8 @@ class SolverConfig(eqx.Module):
         dt: fixed step (s) instead of adaptive steps (``rtol``/``atol`` unused);
             each segment between jumps ends with a shorter step onto its end.
         adjoint: ``"reverse"`` (default, recursive checkpointing: ``jax.grad``)
-            or ``"forward"`` (``diffrax.DirectAdjoint``, which also supports
-            ``jax.jvp``/``jax.jacfwd``).
+            or ``"forward"`` (``diffrax.ForwardMode``: ``jax.jvp``/``jax.jacfwd``
+            only; cheaper than reverse mode for a few parameters).
     """
 
     method: str = eqx.field(static=True, default="tsit5")
@@ -92,7 +92,7 @@ def _integrate_segments(sys, bounds, ts, solver):
     else:
         controller = diffrax.ConstantStepSize()
         dt0 = solver.dt
-    adjoint = diffrax.RecursiveCheckpointAdjoint() if solver.adjoint == "reverse" else diffrax.DirectAdjoint()
+    adjoint = diffrax.RecursiveCheckpointAdjoint() if solver.adjoint == "reverse" else diffrax.ForwardMode()
 
     def segment(state, k):
         a, b = bounds[k], bounds[k + 1]

@@ -116,6 +116,22 @@ def test_objective_gradient_matches_central_differences(case):
     assert np.max(np.abs(g * x / f)) > 0.05  # the objective does depend on the suspension
 
 
+def test_forward_and_reverse_mode_gradients_agree():
+    # forward mode (one tangent per variable, diffrax.ForwardMode) is what "auto"
+    # picks for the paper's 4 variables; it must give reverse mode's gradient
+    obj = objective_from_config(rough_config(), solver=FIXED, objective="rough", realizations=2, seed=3)
+    space = SuspensionDesign()
+    x = jnp.asarray([3.1e7, 5.9e5, 1.9e5, 2.3e4])
+    f_r, g_r = value_and_grad_design(obj, space, x, mode="reverse")
+    f_f, g_f = value_and_grad_design(obj, space, x, mode="forward")
+    f_a, g_a = value_and_grad_design(obj, space, x, mode="auto")
+    assert float(f_f) == pytest.approx(float(f_r), rel=1e-13)
+    np.testing.assert_allclose(np.asarray(g_f) * x, np.asarray(g_r) * x, rtol=1e-9, atol=1e-12 * float(f_r))
+    np.testing.assert_array_equal(np.asarray(g_a), np.asarray(g_f))
+    with pytest.raises(ValueError, match="gradient_mode"):
+        value_and_grad_design(obj, space, x, mode="sideways")
+
+
 # -- the box-constrained optimiser -------------------------------------------------
 
 
