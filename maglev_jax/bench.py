@@ -378,7 +378,7 @@ def _fast_section(quick, log, baseline_s):
     from .irregularity import periodic_profile
     from .presets import paper_car, paper_suspension
 
-    log("fast engine (fixed RK6 steps in position, shared step maps, metrics in the scan) ...")
+    log("fast engine (fixed Gauss-Legendre gl6 steps in position, shared step maps, metrics in the scan) ...")
     cfg, g, car, gen, runner = _fast_setup()
     V, tail = cfg.speed, cfg.tail_s
     res = {"compile_s": {}}
@@ -477,7 +477,7 @@ def _fast_scaling(quick, log):
     from .engine import run_fast, step_plan
     from .montecarlo import ProfileGenerator, fast_chunk_runner
 
-    cases = ([("modes", m, {"guideway": {"n_modes": m}}) for m in (5, 10, 20, 30)]
+    cases = ([("modes", m, {"guideway": {"n_modes": m}}) for m in (5, 10, 20, 30, 40)]
              + [("spans", n, {"guideway": {"n_spans": n}}) for n in (1, 2, 4, 8)]
              + [("cars", n, {"vehicle": {"n_cars": n}}) for n in (1, 2, 4, 8)]
              + [("tail_s", t, {"simulation": {"tail_s": t}}) for t in (0.5, 2.0, 5.0)])

@@ -14,10 +14,18 @@ where, for contact ``i`` with mode shapes ``φ_i = φ(x_i)`` (zero off the beam)
     q̈ = Σ_i φ_iᵀ (W_i + F_i) / M_k − 2 ξ ω q̇ − ω² q                (eq. 28)
     Ÿ = M⁻¹ (Σ_i e_i (k_p (y_i + h_i) + c_p (ẏ_i + V h_i')) − C Ẏ − K Y)   (eq. 35)
 
-One classic Runge–Kutta step of (1) from ``x_k`` to ``x_{k+1}`` is therefore an
-affine map
+One Runge–Kutta step of (1) from ``x_k`` to ``x_{k+1}`` is therefore an affine
+map
 
-    z_{k+1} = P_k z_k + Q_k (r_k, r_{k+½}, r_{k+1}) + c_k,                 (2)
+    z_{k+1} = P_k z_k + Q_k (r at the step's nodes) + c_k,                 (2)
+
+for an explicit method (Butcher's sixth-order ``rk6``, ``rk4``) and equally for
+the implicit three-stage Gauss–Legendre collocation ``gl6`` (the default): its
+stage equations are linear in the stages, so they are solved once per step when
+the maps are built. ``gl6`` is A-stable with ``|R(iθ)| = 1``: the highest beam
+mode (``ω ∝ n²``) no longer limits the step, which only has to resolve what the
+contacts sweep over (the mode shapes and the roughness wavelengths); an
+explicit step must keep ``ω_max Δt`` below its stability bound.
 
 whose matrices depend on the contact positions of the step, the speed and the
 physical parameters, *not* on the irregularity. The step sequence in ``x`` is
@@ -202,17 +210,31 @@ def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: f
                     max_speed=None if max_speed is None else float(max_speed), uniform_h=h_u)
 
 
-def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA) -> float:
-    """Default position step: ``ω_max Δt ≤ θ`` for the highest beam mode at
-    ``speed`` and, for a sampled profile, no longer than its sample spacing.
+A_STABLE_STEPS_PER_WAVELENGTH = 40
+"""Default steps per wavelength of the highest mode shape for an A-stable method."""
+
+
+def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA, method: str = "gl6") -> float:
+    """Default position step.
+
+    For an explicit method (``rk4``, ``rk6``): ``ω_max Δt ≤ θ`` for the highest
+    beam mode at ``speed`` (its stability and accuracy need it). For the
+    A-stable ``gl6``, whose step the highest mode does not limit: the step
+    resolves what the contacts sweep over, 40 steps per wavelength
+    ``2π/λ_max`` of the highest mode shape (``λ_max`` its wavenumber), so the
+    step shrinks only linearly with the mode number instead of quadratically.
+    Either way, for a sampled profile, no longer than its sample spacing; a
+    rough profile's shortest wavelength is the caller's to resolve (the Monte
+    Carlo runner takes ``λ_min/10``).
 
     Arguments:
         guideway: the guideway (concrete parameters).
         speed: the lowest speed the plan serves (m/s), concrete.
         irregularity: the profile (its sample spacing bounds the step), or ``None``.
-        theta: ``ω_max Δt`` at the chosen step (default 0.35: peak deflection
-            within 1e-6 of a tight adaptive solution with the sixth-order method,
-            measured on the paper's case).
+        theta: ``ω_max Δt`` at the chosen step of an explicit method (default 0.35:
+            peak deflection within 1e-6 of a tight adaptive solution with the
+            sixth-order method, measured on the paper's case).
+        method: the integration method the step is for.
 
     Returns:
         ``dx`` (m).
@@ -220,7 +242,11 @@ def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA
     check_positive("simulation.speed", speed)
     omega = np.asarray(guideway.frequencies(), float)
     w_max = float(np.max(omega)) if omega.size else 0.0
-    dx = float(speed) * theta / w_max if w_max > 0 else float(speed) * 1e-3
+    if method in TABLEAUS and TABLEAUS[method].implicit and w_max > 0:
+        k_max = float(np.max(np.asarray(guideway.wavenumbers(), float)))
+        dx = 2 * np.pi / k_max / A_STABLE_STEPS_PER_WAVELENGTH
+    else:
+        dx = float(speed) * theta / w_max if w_max > 0 else float(speed) * 1e-3
     spacing = getattr(irregularity, "dx", None)
     if spacing is not None and is_concrete(spacing) and np.ndim(spacing) == 0:
         dx = min(dx, float(spacing))
@@ -242,12 +268,13 @@ class Tableau:
     """An explicit Runge–Kutta tableau (static): ``c`` nodes, ``a`` (lower
     triangular), ``b`` weights and its order."""
 
-    def __init__(self, name, c, a, b, order):
-        self.name, self.order = name, order
+    def __init__(self, name, c, a, b, order, implicit=False):
+        self.name, self.order, self.implicit = name, order, bool(implicit)
         self.c = np.asarray(c, float)
         self.a = np.asarray(a, float)
         self.b = np.asarray(b, float)
-        self.nodes = np.unique(self.c)  # distinct positions inside the step, from 0 to 1
+        # distinct positions inside the step, from 0 to 1 (the ends always: outputs live there)
+        self.nodes = np.unique(np.concatenate([[0.0], self.c, [1.0]]))
         self.node_of_stage = np.searchsorted(self.nodes, self.c)
 
 
@@ -268,9 +295,20 @@ RK6 = Tableau(
     [11 / 120, 0, 27 / 40, 27 / 40, -4 / 15, -4 / 15, 11 / 120], 6)
 """Butcher's seven-stage sixth-order method (1964)."""
 
-TABLEAUS = {"rk4": RK4, "rk6": RK6}
+_S15 = math.sqrt(15.0)
+GL6 = Tableau(
+    "gl6",
+    [0.5 - _S15 / 10, 0.5, 0.5 + _S15 / 10],
+    [[5 / 36, 2 / 9 - _S15 / 15, 5 / 36 - _S15 / 30],
+     [5 / 36 + _S15 / 24, 2 / 9, 5 / 36 - _S15 / 24],
+     [5 / 36 + _S15 / 30, 2 / 9 + _S15 / 15, 5 / 36]],
+    [5 / 18, 4 / 9, 5 / 18], 6, implicit=True)
+"""The three-stage Gauss–Legendre collocation method (order 6, A-stable,
+``|R(iθ)| = 1`` exactly): no step limit from the highest beam mode."""
 
-STABLE_THETA = {"rk4": 2.5, "rk6": 0.5}
+TABLEAUS = {"rk4": RK4, "rk6": RK6, "gl6": GL6}
+
+STABLE_THETA = {"rk4": 2.5, "rk6": 0.5, "gl6": math.inf}
 """Largest ``ω_max Δt`` accepted per method. RK4 damps every mode up to its
 imaginary-axis limit 2√2; Butcher's RK6 is very slightly anti-damping on the
 imaginary axis (``|R(iθ)| − 1`` = 1.4e-7 at θ = 0.35, 2.4e-6 at 0.5, 5.4e-4 at 1),
@@ -302,6 +340,18 @@ def _rk_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
 
     def apply_A(Aa, X):
         return jnp.concatenate([X[n:2 * n], Aa[:n] @ X, X[2 * n + nv:], Aa[n:] @ X])
+
+    if tab.implicit:  # stages k_i = A_i (z + h Σ_j a_ij k_j) + f_i solved together
+        s = tab.c.shape[0]
+        A_full = [apply_A(A_acc[int(m)], jnp.eye(N)) for m in tab.node_of_stage]
+        S = jnp.block([[(jnp.eye(N) if i == j else jnp.zeros((N, N))) - (h * tab.a[i, j]) * A_full[i]
+                        for j in range(s)] for i in range(s)])
+        R = jnp.concatenate([
+            jnp.concatenate([A_full[i]] + [F[m] if m == int(tab.node_of_stage[i]) else jnp.zeros((N, W))
+                                           for m in range(n_nodes)], 1)
+            for i in range(s)])
+        Kst = jnp.linalg.solve(S, R).reshape(s, N, cols)
+        return base + h * jnp.einsum("i,inc->nc", jnp.asarray(tab.b), Kst)
 
     ks = []
     for i in range(tab.c.shape[0]):
@@ -387,7 +437,7 @@ class StepMaps(eqx.Module):
     grid: tuple | None = eqx.field(static=True, default=None)
 
 
-def _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan):
+def _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan, method):
     if plan is not None:
         if plan.n_tail and tail_s == 0:
             raise ValueError("the plan has tail steps but simulation.tail_s = 0")
@@ -399,7 +449,7 @@ def _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan):
     if dx is None:
         if not is_concrete(guideway):
             raise ValueError("pass dx or a step plan when the guideway is traced")
-        dx = default_dx(guideway, speed, irregularity)
+        dx = default_dx(guideway, speed, irregularity, method=method)
     return step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=float(speed) if tail_s > 0 else None)
 
 
@@ -422,7 +472,7 @@ def _check_stability(guideway, V, plan, tail_s, method):
 
 
 def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.5, probes=None,
-               dx: float | None = None, plan: StepPlan | None = None, method: str = "rk6",
+               dx: float | None = None, plan: StepPlan | None = None, method: str = "gl6",
                irregularity=None) -> StepMaps:
     """Build the step maps of eq. (2) for one speed and parameter set.
 
@@ -437,7 +487,7 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
     tab = TABLEAUS[method]
     check_positive("simulation.speed", speed)
     check_positive("simulation.tail_s", tail_s, allow_zero=True)
-    plan = _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan)
+    plan = _resolve_plan(guideway, vehicle, speed, irregularity, tail_s, dx, plan, method)
     veh = assemble(vehicle)
     d = plan.offsets
     if d.shape[0] != veh.n_contacts:
@@ -750,7 +800,7 @@ def run_batch(maps: StepMaps, profiles, *, histories: bool = False):
 
 
 def run_fast(guideway: AbstractGuideway, vehicle, speed, irregularity=None, *, tail_s: float = 0.5, probes=None,
-             dx: float | None = None, plan: StepPlan | None = None, method: str = "rk6", histories: bool = False):
+             dx: float | None = None, plan: StepPlan | None = None, method: str = "gl6", histories: bool = False):
     r"""One crossing by fixed Runge–Kutta steps in position; the study's metrics.
 
     Arguments:
@@ -765,7 +815,10 @@ def run_fast(guideway: AbstractGuideway, vehicle, speed, irregularity=None, *, t
         dx: largest position step (m); default :func:`default_dx` at ``speed``.
         plan: a :class:`StepPlan` (overrides ``dx``), e.g. one shared by a sweep
             over speeds up to its ``max_speed``.
-        method: ``"rk6"`` (default, Butcher's sixth-order method) or ``"rk4"``.
+        method: ``"gl6"`` (default: Gauss–Legendre collocation, order 6,
+            A-stable, the step not limited by the highest beam mode; its maps cost
+            a linear solve per step to build), ``"rk6"`` (Butcher's explicit
+            sixth-order method, ``ω_max Δt <= 0.5``) or ``"rk4"``.
         histories: also return ``t`` and, at every step node, ``deflection``
             ``(K'+1, n_p)``, ``car_body_accel`` and ``pitch_accel`` ``(K'+1, n_bodies)``.
 

@@ -170,7 +170,7 @@ def _batched(fn, n_dev):
 
 
 def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, tail_s=0.5, probes=None,
-                      dx: float | None = None, n_dev: int = 1, histories: bool = False):
+                      dx: float | None = None, n_dev: int = 1, histories: bool = False, method: str = "gl6"):
     """The fast engine's chunk function at one speed: ``keys -> metrics``.
 
     Builds the step plan and maps once (:mod:`maglev_jax.engine`) and returns a
@@ -182,7 +182,12 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
         generator: the roughness generator (its PSD sets the spectrum; with a
             uniform plan the profiles are periodic spectral realizations sampled
             by FFT, otherwise the generator's own).
-        dx: position step (m); default ``min(0.35 V/ω_max, λ_min/10)``.
+        dx: position step (m); default ``min(default_dx, λ_min/10)`` (see
+            :func:`~maglev_jax.engine.default_dx`; with the explicit ``rk6``
+            ``0.35 V/ω_max``, with ``gl6`` 40 steps per wavelength of the highest
+            mode shape).
+        method: the engine's integration method, ``"gl6"`` (default, A-stable)
+            or ``"rk6"``/``"rk4"`` (explicit; the highest mode limits the step).
 
     Returns:
         ``(run, info)``: the function and a dict with ``dx``, ``n_steps``,
@@ -193,11 +198,12 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
 
     V = float(speed)
     if dx is None:
-        dx = default_dx(guideway, V, theta=0.35)
+        dx = default_dx(guideway, V, theta=0.35, method=method)
         if generator.psd is not None:
             dx = min(dx, float(generator.psd.wavelength_min) / 10.0)
     plan = step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=V if tail_s > 0 else None)
-    maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan))()
+    maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan,
+                                      method=method))()
     psd = generator.psd
     if psd is None:
         kind = "smooth"
@@ -306,7 +312,8 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
               tail_s=0.5, probes=None, solver: SolverConfig | None = None, chunk_size: int = 16,
               out_dir=None, resume: bool = False, identity: dict | None = None, progress: bool = True,
               max_chunks: int | None = None, n_devices: int | None = None,
-              histories: bool = False, engine: str = "fast", dx: float | None = None) -> MonteCarloResult:
+              histories: bool = False, engine: str = "fast", dx: float | None = None,
+              method: str = "gl6") -> MonteCarloResult:
     """Run (or resume) a Monte Carlo study over ``speeds × n_realizations``.
 
     Arguments:
@@ -329,8 +336,9 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
             histories too (in the chunk files and ``runs``); with the fast engine,
             at its step nodes and for one speed only.
         engine: ``"fast"`` (default) or ``"diffrax"`` (see the module docstring).
-        dx: the fast engine's position step (m); default
-            ``min(0.35 V/ω_max, λ_min/10)``.
+        dx: the fast engine's position step (m); default as
+            :func:`fast_chunk_runner`.
+        method: the fast engine's integration method (``"gl6"``, ``"rk6"``, ``"rk4"``).
 
     Returns:
         :class:`MonteCarloResult`; ``stats`` is ``None`` if the study is not complete.
@@ -358,6 +366,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds],
              "n_realizations": int(n_realizations), "seed": int(seed), "chunk_size": chunk_size,
              "histories": bool(histories), "engine": engine, **({"dx_m": float(dx)} if dx is not None else {}),
+             **({"method": method} if engine == "fast" else {}),
              **(identity or {})}
     out = None
     if out_dir is not None:
@@ -414,7 +423,8 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
             if engine == "fast":
                 if s not in fast_runners:
                     fast_runners[s] = fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator, tail_s=tail_s,
-                                                        probes=probes, dx=dx, n_dev=n_dev, histories=histories)[0]
+                                                        probes=probes, dx=dx, n_dev=n_dev, histories=histories,
+                                                        method=method)[0]
                 res = jax.device_get(fast_runners[s](keys))
             else:
                 V = jnp.full((chunk_size,), speeds[s])

@@ -29,13 +29,13 @@ def psd():
 # --- the step map ----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("tab", [engine.RK4, engine.RK6])
+@pytest.mark.parametrize("tab", [engine.RK4, engine.RK6, engine.GL6])
 def test_step_map_order_on_linear_scalar(tab):
     """``ż = λz + 1`` over one step: P → e^{λh}, the forcing column → (e^{λh} − 1)/λ,
     each with local error O(h^{p+1})."""
     lam = -1.3
     errs = []
-    for h in (0.4, 0.2, 0.1):
+    for h in ((0.2, 0.1, 0.05) if tab.implicit else (0.4, 0.2, 0.1)):  # the Gauss method: smaller error constant
         P, Q = _scalar_map(tab, lam, h)
         errs.append((abs(P - np.exp(lam * h)), abs(Q - np.expm1(lam * h) / lam)))
     errs = np.asarray(errs)
@@ -51,6 +51,25 @@ def _scalar_map(tab, lam, h):
     M = np.asarray(engine._rk_map(tab, A_acc, F, jnp.asarray(h), 1, 0))
     nn = tab.nodes.size
     return M[1, 1], M[1, 2:2 + nn].sum()
+
+
+@pytest.mark.parametrize("theta", [0.3, 5.0, 80.0])
+def test_gl6_keeps_an_undamped_oscillator_on_the_unit_circle(theta):
+    """q̈ = −ω² q over one step of ω h = θ: the Gauss method's step map has both
+    eigenvalues on the unit circle for every θ (A-stable, no numerical damping or
+    growth), where the explicit RK6 grows beyond θ ≈ 0.5 and explodes at 5."""
+    w = 2.0
+    h = theta / w
+    A_acc = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (engine.GL6.nodes.size, 1, 2))
+    F = jnp.zeros((engine.GL6.nodes.size, 2, 1))
+    P = np.asarray(engine._rk_map(engine.GL6, A_acc, F, jnp.asarray(h), 1, 0))[:, :2]
+    np.testing.assert_allclose(np.abs(np.linalg.eigvals(P)), 1.0, rtol=0, atol=1e-12)
+    if theta <= 0.3:  # and the phase is right while the step resolves the period
+        assert abs(np.angle(np.linalg.eigvals(P)).max() - theta) < 1e-6 * theta
+    A6 = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (engine.RK6.nodes.size, 1, 2))
+    P6 = np.asarray(engine._rk_map(engine.RK6, A6, jnp.zeros((engine.RK6.nodes.size, 2, 1)), jnp.asarray(h), 1, 0))
+    if theta >= 5.0:
+        assert np.abs(np.linalg.eigvals(P6[:, :2])).max() > 10.0
 
 
 def test_hermite_max_is_exact_for_a_cubic():
@@ -115,6 +134,25 @@ def test_smooth_paper_case_matches_diffrax(paper):
     assert bool(o["success"])
 
 
+def test_gl6_step_is_not_limited_by_the_top_mode():
+    """20 modes: the default Gauss step (40 per wavelength of the highest mode shape)
+    is 9 times the explicit RK6's default step (6 times its stability bound), and
+    the peak deflection still agrees with a tight adaptive solution to 1e-6."""
+    g, car = mj.paper_guideway(n_spans=2, n_modes=20), mj.paper_car()
+    dx = engine.default_dx(g, V)
+    w_max = float(np.max(np.asarray(g.frequencies())))
+    assert dx > 9 * engine.default_dx(g, V, method="rk6")
+    assert w_max * dx / V > 6 * engine.STABLE_THETA["rk6"]
+    plan = engine.step_plan(g, car, dx, tail_s=0.1, max_speed=V)
+    o = jax.jit(lambda: engine.run_fast(g, car, V, tail_s=0.1, plan=plan))()
+    ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.1),
+                      solver=mj.SolverConfig(rtol=1e-11, atol=1e-15, n_save=2001))
+    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
+    assert np.all(rel < 1e-6), rel
+    with pytest.raises(ValueError, match="engine.dx gives"):
+        engine.build_maps(g, car, V, tail_s=0.1, plan=plan, method="rk6")
+
+
 def test_rough_periodic_profile_matches_diffrax(paper, psd):
     g, car = paper
     plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
@@ -143,15 +181,18 @@ def test_rough_periodic_profile_matches_diffrax(paper, psd):
         assert abs(float(ob["ride_index"][i]) / float(oi["ride_index"]) - 1) < 1e-13
 
 
-def test_convergence_order_of_the_histories(paper):
+@pytest.mark.parametrize("method, dxs", [("rk6", (0.2, 0.1, 0.05)), ("gl6", (1.6, 0.8, 0.4))])
+def test_convergence_order_of_the_histories(paper, method, dxs):
     """Deflection histories at the step nodes against the adaptive solver at the same
-    instants (tail 0, uniform plan): RK6 errors fall by more than 2⁵ per halving."""
+    instants (tail 0): sixth-order errors fall by more than 2⁵ per halving (the
+    Gauss method on steps 8 times longer: it is that much more accurate)."""
     g = mj.paper_guideway(n_spans=2, n_modes=4)
     car = paper[1]
     errs = []
-    for dx in (0.2, 0.1, 0.05):
+    for dx in dxs:
         plan = engine.step_plan(g, car, dx, tail_s=0.0)
-        o = jax.jit(lambda plan=plan: engine.run_fast(g, car, V, tail_s=0.0, plan=plan, histories=True))()
+        o = jax.jit(lambda plan=plan: engine.run_fast(g, car, V, tail_s=0.0, plan=plan, histories=True,
+                                                      method=method))()
         ref = mj.simulate(g, car, V, tail_s=0.0, solver=mj.SolverConfig(method="dopri8", rtol=1e-13, atol=1e-17,
                                                                           n_save=plan.x.size))
         assert np.allclose(np.asarray(o["t"]), np.asarray(ref.t), rtol=1e-12, atol=1e-14)
@@ -164,7 +205,7 @@ def test_convergence_order_of_the_histories(paper):
 def test_other_models_match_diffrax(case):
     if case == "sprung-mass":
         g, veh, speed = mj.yang_yau_case(n_modes=6)
-        tail, dx = 0.2, 0.01  # slow: the top mode sets the step (ω_max Δt ≤ 0.5)
+        tail, dx = 0.2, 0.05
     elif case == "moving-forces":
         g = mj.single_span(24.768, 35.6841e9, 0.5432, 3470.9, damping_ratio=0.0, n_modes=6)
         veh = mj.MovingForces([1e5, 1e5], [0.0, 6.0])
@@ -172,7 +213,7 @@ def test_other_models_match_diffrax(case):
     else:
         g = mj.multi_span([20.0, 31.7, 25.3], 35.6841e9, 0.5432, 3470.9, 0.006, n_modes=6)
         veh = mj.paper_car(n_cars=2)
-        speed, tail, dx = 110.0, 0.3, 0.02
+        speed, tail, dx = 110.0, 0.3, 0.05
     prof = CosineSum(jnp.array([1e-3, 4e-4]), jnp.array([0.31, 1.7]), jnp.array([0.2, 1.1]))
     irr = None if case == "moving-forces" else prof
     plan = engine.step_plan(g, veh, dx, tail_s=tail, max_speed=speed)

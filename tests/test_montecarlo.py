@@ -220,13 +220,14 @@ def test_histories_only_when_asked():
 
 
 def test_fast_engine_refuses_an_unstable_step():
-    """A step beyond the RK6 stability bound of the top beam mode is an input error
-    naming engine.dx and its allowed range, before anything runs."""
+    """With the explicit RK6, a step beyond the stability bound of the top beam mode
+    is an input error naming engine.dx and its allowed range, before anything runs
+    (the default A-stable gl6 has no such bound)."""
     cfg = mj.Config.from_dict(SMALL)
     g, v = cfg.build()
     with pytest.raises(ValueError, match=r"engine.dx gives .* needs <= 0.5 \(dx <= "):
         run_study(g, v, [150.0], 3, cfg.profile_generator(150.0), tail_s=cfg.tail_s, chunk_size=3, progress=False,
-                  engine="fast", dx=6.192)
+                  engine="fast", dx=6.192, method="rk6")
 
 
 def test_fast_and_diffrax_engines_agree_statistically():
