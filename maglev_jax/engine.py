@@ -341,17 +341,8 @@ def _rk_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
     def apply_A(Aa, X):
         return jnp.concatenate([X[n:2 * n], Aa[:n] @ X, X[2 * n + nv:], Aa[n:] @ X])
 
-    if tab.implicit:  # stages k_i = A_i (z + h Σ_j a_ij k_j) + f_i solved together
-        s = tab.c.shape[0]
-        A_full = [apply_A(A_acc[int(m)], jnp.eye(N)) for m in tab.node_of_stage]
-        S = jnp.block([[(jnp.eye(N) if i == j else jnp.zeros((N, N))) - (h * tab.a[i, j]) * A_full[i]
-                        for j in range(s)] for i in range(s)])
-        R = jnp.concatenate([
-            jnp.concatenate([A_full[i]] + [F[m] if m == int(tab.node_of_stage[i]) else jnp.zeros((N, W))
-                                           for m in range(n_nodes)], 1)
-            for i in range(s)])
-        Kst = jnp.linalg.solve(S, R).reshape(s, N, cols)
-        return base + h * jnp.einsum("i,inc->nc", jnp.asarray(tab.b), Kst)
+    if tab.implicit:
+        return _collocation_map(tab, A_acc, F, h, n, nv)
 
     ks = []
     for i in range(tab.c.shape[0]):
@@ -367,6 +358,45 @@ def _rk_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
         if tab.b[i] != 0.0:
             out = out + (h * tab.b[i]) * ks[i]
     assert out.shape == (N, cols)
+    return out
+
+
+def _collocation_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
+    r"""One step of an implicit Runge–Kutta method as an affine map (see :func:`_rk_map`).
+
+    The stages ``k_i = A_i (z + h Σ_j a_ij k_j) + f_i`` are solved together. With
+    positions ``p = (q, Y)`` and velocities ``v = (q̇, Ẏ)`` their position parts
+    are ``v + h Σ_j a_ij k_j^v``, so only the acceleration parts ``u_i = k_i^v``
+    are unknowns, ``s (n + nv)`` of them:
+
+        u_i − Σ_l [h² (a²)_il A_i^p + h a_il A_i^v] u_l = A_i^p (p + h c_i v) + A_i^v v + f_i,
+
+    ``A_i^p``, ``A_i^v`` the acceleration rows' position and velocity columns;
+    then ``p⁺ = p + h v + h² Σ_l (bᵀa)_l u_l`` and ``v⁺ = v + h Σ_l b_l u_l``.
+    """
+    n_nodes, N, W = F.shape
+    cols = N + n_nodes * W
+    s = tab.c.shape[0]
+    m = n + nv
+    pos = np.concatenate([np.arange(n), 2 * n + np.arange(nv)])
+    vel = np.concatenate([n + np.arange(n), 2 * n + nv + np.arange(nv)])
+    a, b, c = tab.a, tab.b, tab.c
+    a2, ba = a @ a, b @ a
+    Aa = [A_acc[int(k)] for k in tab.node_of_stage]  # (m, N) per stage
+    Ap = [A[:, pos] for A in Aa]
+    Av = [A[:, vel] for A in Aa]
+    S = jnp.block([[(jnp.eye(m) if i == l else jnp.zeros((m, m))) - (h * h * a2[i, l]) * Ap[i] - (h * a[i, l]) * Av[i]
+                    for l in range(s)] for i in range(s)])
+    R = []
+    for i in range(s):
+        Rz = Aa[i].at[:, vel].add((h * c[i]) * Ap[i])  # A_i (z + h c_i D z), D: velocities into position slots
+        Rf = [F[k][vel] if k == int(tab.node_of_stage[i]) else jnp.zeros((m, W)) for k in range(n_nodes)]
+        R.append(jnp.concatenate([Rz] + Rf, 1))
+    U = jnp.linalg.solve(S, jnp.concatenate(R)).reshape(s, m, cols)
+    out = jnp.concatenate([jnp.eye(N), jnp.zeros((N, n_nodes * W))], 1)
+    out = out.at[pos, vel].add(h)
+    out = out.at[pos].add((h * h) * jnp.einsum("l,lmc->mc", jnp.asarray(ba), U))
+    out = out.at[vel].add(h * jnp.einsum("l,lmc->mc", jnp.asarray(b), U))
     return out
 
 
