@@ -328,7 +328,7 @@ def _fast_batched(quick, log, sizes=None):
         t = time.perf_counter()
         jax.block_until_ready(run(keys))
         first = time.perf_counter() - t
-        reps = 3 if n <= 64 else 1
+        reps = 3 if n <= 64 else 2
         best = np.inf
         for _ in range(reps):
             t = time.perf_counter()
@@ -418,7 +418,15 @@ def _fast_section(quick, log, baseline_s):
         r["rel_error_ride"] = abs(r["ride_first"] / ref_ride_r - 1)
         r["speedup_vs_baseline"] = baseline_s / r["s_per_sim"]
     res["batched"] = rows
-    res["study_1000_s_estimate"] = maps_s + 1000 * min(r["s_per_sim"] for r in rows)
+    # the step maps again, compiled: what each further study at this speed and parameter set pays
+    build = jax.jit(lambda V: build_maps(g, car, V, tail_s=tail, plan=plan_mc))
+    _, res["maps_build_s"] = _timed(build, V)
+    per_sim = min(r["s_per_sim"] for r in rows if r["batch"] <= 1024)
+    res["study_1000_s_estimate"] = maps_s + 1000 * per_sim
+    res["study_1000_compiled_s_estimate"] = res["maps_build_s"] + 1000 * per_sim
+    log(f"  fast step maps: {maps_s:.2f} s with compilation, {res['maps_build_s']:.3f} s compiled; a 1000-run study "
+        f"{res['study_1000_s_estimate']:.2f} s ({res['study_1000_compiled_s_estimate']:.2f} s compiled) = "
+        f"{1000 * baseline_s / res['study_1000_compiled_s_estimate']:.0f}x the baseline per run, maps included")
 
     # float32, in a child process (the 64-bit switch is global)
     import tempfile
@@ -543,7 +551,8 @@ def print_table(res: dict, log=print):
         si = fa["single"]
         log(f"\nfast engine: single smooth {si['s_per_sim'] * 1e3:.1f} ms end to end "
             f"({si['s_per_sim_maps_prebuilt'] * 1e3:.2f} ms with maps prebuilt), {si['n_steps']} steps, "
-            f"peak err {si['rel_error_peak']:.1e}; step maps for the study {fa['maps_s']:.2f} s")
+            f"peak err {si['rel_error_peak']:.1e}; step maps for the study {fa['maps_s']:.2f} s "
+            f"({fa.get('maps_build_s', float('nan')):.3f} s compiled)")
         log("| fast batched rough | ms/sim | speed-up vs baseline | first call s | peak rel. err | ride rel. err |")
         log("|---|---|---|---|---|---|")
         for e in fa["batched"]:
