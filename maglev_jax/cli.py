@@ -61,7 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--histories", action="store_true",
                    help="also keep every run's deflection and car-body acceleration histories (runs.npz)")
     p.add_argument("--engine", choices=("fast", "diffrax"), default="fast",
-                   help="fast: fixed RK6 steps with shared step maps (default); diffrax: adaptive steps per run")
+                   help="fast: fixed Gauss-Legendre (gl6) steps with shared step maps (default); "
+                        "diffrax: adaptive steps per run")
     p.set_defaults(func=cmd_montecarlo)
 
     p = sub.add_parser("sweep", help="speed sweep: max/static deflection and DAF per midspan")

@@ -12,8 +12,9 @@ devices of all hosts then form the mesh.
 
 Two engines integrate the runs:
 
-* ``"fast"`` (default): :mod:`maglev_jax.engine` — fixed sixth-order Runge–Kutta
-  steps in position, the step maps built once per speed and shared by the whole
+* ``"fast"`` (default): :mod:`maglev_jax.engine` — fixed sixth-order Gauss–Legendre
+  steps in position (A-stable; ``method="rk6"`` for the explicit Runge–Kutta method),
+  the step maps built once per speed and shared by the whole
   chunk, the metrics accumulated during the run. Where the geometry has a common
   step (the paper's car and guideway) the profiles are
   :func:`~maglev_jax.irregularity.periodic_profile` realizations on the
