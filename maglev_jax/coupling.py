@@ -12,6 +12,11 @@ where ``z_i`` is the DOF the contact acts on. The vehicle feels ``−F_i`` (thro
     q̈_k + 2 ξ ω_k q̇_k + ω_k² q_k = (1/M_k) Σ_i (W_i + F_i) φ_k(x_i)      (eq. 28)
 
 Since ``φ = 0`` off the beam, a contact loads the beam only while on it.
+
+With ``vehicle.gap_rate == "partial"`` (the paper's literal notation ``ẏ(x_i, t)``)
+the convective term ``V Σ φ_k'(x_i) q_k`` is left out of ``ẏ_i``: the primary
+damper then sees no force step ``c_p V y'`` when a frame enters or leaves the beam.
+The total derivative is the default (it is the rate of the air gap).
 """
 
 from __future__ import annotations
@@ -93,14 +98,16 @@ class CoupledSystem(eqx.Module):
 
         Returns:
             ``(phi, y, yd, s, sd)``: mode shapes ``(n_c, n_modes)``, deflection,
-            its total time derivative, irregularity and its time derivative,
-            each ``(n_c,)``.
+            its time derivative (total, or partial with ``gap_rate == "partial"``),
+            irregularity and its time derivative, each ``(n_c,)``.
         """
         q, qd, _, _ = state
         x = self.contact_positions(t)
         phi, dphi = self.guideway.mode_shapes(x, on)
         y = phi @ q
-        yd = phi @ qd + self.speed * (dphi @ q)
+        yd = phi @ qd
+        if self.vehicle.convective_gap_rate:
+            yd = yd + self.speed * (dphi @ q)
         h, dh = self.irregularity(x)
         return phi, y, yd, h, self.speed * dh
 
@@ -174,7 +181,8 @@ def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
     E = veh.input_matrix()  # (nv, nc)
     z_nc = jnp.zeros((nc, nv))
     Jy = jnp.concatenate([phi, jnp.zeros((nc, n)), z_nc, z_nc], 1)  # y_i
-    Jyd = jnp.concatenate([V * dphi, phi, z_nc, z_nc], 1)  # total derivative ẏ_i
+    conv = V * dphi if veh.convective_gap_rate else jnp.zeros_like(dphi)
+    Jyd = jnp.concatenate([conv, phi, z_nc, z_nc], 1)  # ẏ_i (total, or partial: no V φ' q)
     JY = jnp.concatenate([jnp.zeros((nc, 2 * n)), E.T, z_nc], 1)
     JYd = jnp.concatenate([jnp.zeros((nc, 2 * n)), z_nc, E.T], 1)
     Fz = kp[:, None] * (JY - Jy) + cp[:, None] * (JYd - Jyd)  # F_i = Fz z + Fr r

@@ -580,7 +580,8 @@ def simulate_reference(config: dict, t_eval=None, probes=None,
     with ``P_i = W_i + F_i`` (``P_i`` for moving forces) and the primary force
     ``F_i = kp_i (z_i - y_i - s_i) + cp_i (z'_i - y'_i - s'_i)``, where
     ``y'_i = sum phi_k(x_i) q'_k + V sum phi'_k(x_i) q_k`` is the total
-    derivative.  The time axis is split at the instants where a contact enters
+    derivative (``simulation["gap_rate"] = "partial"`` drops its second term,
+    the paper's literal notation).  The time axis is split at the instants where a contact enters
     (``x_i = 0``) or leaves (``x_i = total length``) the guideway and each
     piece is integrated separately, restarting from the previous final state.
 
@@ -625,6 +626,10 @@ def simulate_reference(config: dict, t_eval=None, probes=None,
     sim = config["simulation"]
     V = float(sim["speed"])
     tail = float(sim.get("tail_s", 0.5))
+    gap_rate = sim.get("gap_rate", "total")
+    if gap_rate not in ("total", "partial"):
+        raise ValueError(f"simulation.gap_rate must be 'total' or 'partial', got {gap_rate!r}")
+    convective = gap_rate == "total"
     if V <= 0:
         raise ValueError("speed must be positive")
 
@@ -714,7 +719,9 @@ def simulate_reference(config: dict, t_eval=None, probes=None,
                 phi = phi * onf
                 dphi = dphi * onf
                 y = (phi @ q[:, :, None])[..., 0]
-                yd = (phi @ qd[:, :, None])[..., 0] + V * (dphi @ q[:, :, None])[..., 0]
+                yd = (phi @ qd[:, :, None])[..., 0]
+                if convective:  # total derivative (MODEL.md section 4); "partial": the paper's literal dy/dt
+                    yd = yd + V * (dphi @ q[:, :, None])[..., 0]
             else:
                 y = np.zeros_like(x)
                 yd = np.zeros_like(x)

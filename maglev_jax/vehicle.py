@@ -39,12 +39,24 @@ __all__ = [
     "Suspension",
     "MaglevCar",
     "FRAME_LEVER_ARMS",
+    "GAP_RATES",
     "state_space",
     "assemble",
 ]
 
 G = 9.81
 """Gravitational acceleration (m/s²), MODEL.md section 1."""
+
+GAP_RATES = ("total", "partial")
+"""How the primary damper sees the guideway's velocity at a contact (MODEL.md section 4):
+``"total"`` (default) the total time derivative ``ẏ_i = Σ φ_k(x_i) q̇_k + V Σ φ_k'(x_i) q_k``,
+``"partial"`` the paper's literal ``∂y/∂t = Σ φ_k(x_i) q̇_k`` (no convective term)."""
+
+
+def _check_gap_rate(value):
+    if value not in GAP_RATES:
+        raise ValueError(f"gap_rate must be one of {', '.join(GAP_RATES)}, got {value!r}")
+    return value
 
 FRAME_LEVER_ARMS = (3.0 / 8.0, 1.0 / 8.0, -1.0 / 8.0, -3.0 / 8.0)
 """Frame positions ``l_i / L_v`` ahead of the car's centre of gravity (frame 1 first)."""
@@ -65,6 +77,8 @@ class VehicleSystem(eqx.Module):
         body_length: car-body length for the end accelerations (m), ``(n_bodies,)``.
         lever_arms: suspension positions ``l_n`` ahead of each body's centre
             (m), ``(n_bodies, n_frames_per_body)`` for the ride index.
+        gap_rate: static, ``"total"`` or ``"partial"`` (:data:`GAP_RATES`): whether
+            the primary damper's gap rate carries the convective term ``V φ'(x_i) q``.
     """
 
     M: jax.Array
@@ -79,6 +93,12 @@ class VehicleSystem(eqx.Module):
     contact_dof: tuple[int, ...] = eqx.field(static=True)
     body_dof: tuple[int, ...] = eqx.field(static=True)
     pitch_dof: tuple[int, ...] = eqx.field(static=True)
+    gap_rate: str = eqx.field(static=True, default="total")
+
+    @property
+    def convective_gap_rate(self) -> bool:
+        """Whether ``ẏ_i`` includes ``V Σ φ_k'(x_i) q_k`` (``gap_rate == "total"``)."""
+        return self.gap_rate == "total"
 
     @property
     def n_dof(self) -> int:
@@ -150,13 +170,16 @@ class SprungMass(eqx.Module):
 
     Fields:
         mass (kg), stiffness (N/m), damping (N s/m, >= 0).
+        gap_rate: static, ``"total"`` (default) or ``"partial"`` (:data:`GAP_RATES`).
     """
 
     mass: jax.Array
     stiffness: jax.Array
     damping: jax.Array
+    gap_rate: str = eqx.field(static=True, default="total")
 
     def __check_init__(self):
+        _check_gap_rate(self.gap_rate)
         check_positive("vehicle.mass", self.mass)
         check_positive("vehicle.stiffness", self.stiffness)
         check_positive("vehicle.damping", self.damping, allow_zero=True)
@@ -167,7 +190,7 @@ class SprungMass(eqx.Module):
             M=m.reshape(1, 1), C=c.reshape(1, 1), K=k.reshape(1, 1),
             offsets=jnp.zeros(1), weights=(m * G).reshape(1), kp=k.reshape(1), cp=c.reshape(1),
             body_length=jnp.zeros(1), lever_arms=jnp.zeros((1, 1)),
-            contact_dof=(0,), body_dof=(0,), pitch_dof=(-1,),
+            contact_dof=(0,), body_dof=(0,), pitch_dof=(-1,), gap_rate=self.gap_rate,
         )
 
 
@@ -222,6 +245,8 @@ class MaglevCar(eqx.Module):
         suspension: :class:`Suspension`, per frame.
         car_spacing: distance between the front frames of consecutive cars (m).
         n_cars: static number of cars.
+        gap_rate: static, ``"total"`` (default: the total derivative of MODEL.md
+            section 4) or ``"partial"`` (the paper's literal ``∂y/∂t``), see :data:`GAP_RATES`.
     """
 
     length: jax.Array
@@ -231,9 +256,12 @@ class MaglevCar(eqx.Module):
     suspension: Suspension
     car_spacing: jax.Array
     n_cars: int = eqx.field(static=True)
+    gap_rate: str = eqx.field(static=True)
 
-    def __init__(self, length, car_mass, pitch_inertia, frame_mass_total, suspension, n_cars=1, car_spacing=None):
+    def __init__(self, length, car_mass, pitch_inertia, frame_mass_total, suspension, n_cars=1, car_spacing=None,
+                 gap_rate="total"):
         self.n_cars = check_int("vehicle.n_cars", n_cars, 1, 64)
+        self.gap_rate = _check_gap_rate(gap_rate)
         for name, value in (("length", length), ("car_mass", car_mass), ("pitch_inertia", pitch_inertia),
                             ("frame_mass_total", frame_mass_total), ("car_spacing", car_spacing)):
             if value is not None or name != "car_spacing":
@@ -317,6 +345,7 @@ class MaglevCar(eqx.Module):
             contact_dof=tuple(6 * jj + ii for jj in range(self.n_cars) for ii in range(4)),
             body_dof=tuple(6 * jj + 4 for jj in range(self.n_cars)),
             pitch_dof=tuple(6 * jj + 5 for jj in range(self.n_cars)),
+            gap_rate=self.gap_rate,
         )
 
 

@@ -123,7 +123,7 @@ tail_s = 0.3
     assert rel(r.car_body_accel, o["car_body_accel"]) < 5e-3
 
 
-@pytest.mark.parametrize("vehicle", ["car", "train", "sprung", "forces"])
+@pytest.mark.parametrize("vehicle", ["car", "train", "sprung", "forces", "car-partial", "sprung-partial"])
 def test_linear_rows_equal_the_direct_accelerations(vehicle):
     """coupling.accel_rows (the linear form the fast engine steps) and
     CoupledSystem.accelerations give the same q̈, Ÿ for a random state, profile and
@@ -132,8 +132,11 @@ def test_linear_rows_equal_the_direct_accelerations(vehicle):
     from maglev_jax.irregularity import CosineSum
 
     g = mj.paper_guideway(n_spans=2, n_modes=6)
-    veh = {"car": mj.paper_car(), "train": mj.paper_car(n_cars=2), "sprung": mj.yang_yau_case(n_modes=6)[1],
-           "forces": mj.MovingForces([1e5, 2e5], [0.0, 5.0])}[vehicle]
+    sprung = mj.yang_yau_case(n_modes=6)[1]
+    veh = {"car": mj.paper_car(), "train": mj.paper_car(n_cars=2), "sprung": sprung,
+           "forces": mj.MovingForces([1e5, 2e5], [0.0, 5.0]), "car-partial": mj.paper_car(gap_rate="partial"),
+           "sprung-partial": mj.SprungMass(sprung.mass, sprung.stiffness, sprung.damping + 1e4,
+                                           gap_rate="partial")}[vehicle]
     prof = CosineSum(jnp.array([1e-3, 3e-4]), jnp.array([0.4, 2.1]), jnp.array([0.3, 1.2]))
     V, t = 123.0, 0.21
     sys_ = CoupledSystem(g, veh, V, prof)
@@ -150,3 +153,59 @@ def test_linear_rows_equal_the_direct_accelerations(vehicle):
     acc = A @ jnp.asarray(z) + b + G @ jnp.concatenate([h, dh])
     direct = jnp.concatenate([qdd, Ydd])
     assert np.allclose(np.asarray(acc), np.asarray(direct), rtol=1e-10, atol=1e-10 * float(jnp.max(jnp.abs(direct))))
+
+
+# ---------------------------------------------------------------------------
+# the primary damper's gap rate: total derivative (default) or the paper's partial one
+# ---------------------------------------------------------------------------
+
+
+def test_partial_gap_rate_against_reference_and_its_numbers():
+    """``simulation.gap_rate = "partial"`` (the paper's literal ∂y/∂t, no convective
+    term V φ' q) in JAX and in the independent reference agree, and pin the paper
+    case's numbers at 150 m/s (two spans, 10 modes, smooth): all frames 0.638 g, the
+    front frame 0.595 g (the one Fig. 13 shows), car body 0.027 g, ride index 16 %
+    below the total-derivative default."""
+    cfg = mj.Config.from_dict({"simulation": {"speed": 150.0, "gap_rate": "partial"}})
+    r, o = run_both(cfg)
+    assert rel(r.deflection, o["deflection"]) < 1e-6
+    assert rel(r.car_body_accel, o["car_body_accel"]) < 1e-5
+    assert rel(r.pitch_accel, o["pitch_accel"]) < 1e-5
+    # no force step at entry/exit with the partial derivative: frames agree everywhere
+    assert rel(r.frame_accel, o["frame_accel"]) < 1e-5
+    frames_ref = np.max(np.abs(o["frame_accel"]), 0) / mj.G
+    frames = np.max(np.abs(np.asarray(r.frame_accel)), 0) / mj.G
+    np.testing.assert_allclose(frames, frames_ref, rtol=1e-4)
+    assert abs(frames.max() - 0.638) < 0.0015 and abs(frames[0] - 0.595) < 0.0015
+    assert abs(np.max(np.abs(o["car_body_accel"])) / mj.G - 0.02695) < 2e-4
+    total = jax.jit(lambda g, v: mj.simulate(g, v, 150.0, solver=TIGHT))(*mj.Config.from_dict({}).build())
+    ratio = float(mj.ride_index(r)) / float(mj.ride_index(total))
+    assert 0.83 < ratio < 0.845, ratio
+    # the JAX default against the reference's default is test_paper_case_against_reference
+
+
+def test_frame_peak_is_set_by_the_convective_term_not_by_sampling():
+    """The frame peak of the default model (≈1.045 g at 150 m/s against the paper's
+    0.7 g) is the force step ``c_p V y'`` of the primary damper when a frame leaves the
+    beam. Varying the saved instants 100-fold moves it by < 1.5 %; dropping the
+    convective term (gap_rate "partial") lowers it by > 35 %."""
+    g = mj.paper_guideway(n_spans=2, n_modes=10)
+    peaks = {}
+    for gap in ("total", "partial"):
+        car = mj.paper_car(gap_rate=gap)
+        for n_save in (201, 20001):
+            r = jax.jit(lambda g, v, n=n_save: mj.simulate(g, v, 150.0, solver=mj.SolverConfig(n_save=n)))(g, car)
+            peaks[gap, n_save] = float(jnp.max(jnp.abs(r.frame_accel))) / mj.G
+    assert abs(peaks["total", 201] / peaks["total", 20001] - 1) < 0.015
+    assert abs(peaks["partial", 201] / peaks["partial", 20001] - 1) < 0.015
+    assert 1.03 < peaks["total", 20001] < 1.06
+    assert peaks["partial", 20001] / peaks["total", 20001] < 0.65
+
+
+def test_gap_rate_bad_value_names_the_key():
+    with pytest.raises(ValueError, match="simulation.gap_rate"):
+        mj.Config.from_dict({"simulation": {"gap_rate": "convective"}})
+    with pytest.raises(ValueError, match="gap_rate"):
+        mj.paper_car(gap_rate="half")
+    with pytest.raises(ValueError, match="gap_rate must be 'total' or 'partial'"):
+        ref.simulate_reference({**mj.Config.from_dict({}).data, "simulation": {"speed": 150.0, "gap_rate": "x"}})
