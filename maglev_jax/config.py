@@ -26,7 +26,11 @@ suspension.kp, cp, ks, cs   per frame, scalar or one per frame (Table 5 initial)
 simulation.speed   m/s (150)
 simulation.tail_s  free vibration after the crossing, s (0.5)
 simulation.probes  deflection probes, m (each midspan)
-simulation.n_save  saved instants (2001)
+simulation.n_save  saved instants (2001, raised when the roughness band needs more:
+                   two per shortest wavelength at simulation.speed)
+simulation.gap_rate  "total" | "partial": the primary damper's gap rate with the
+                   convective term V φ'(x) q of the total derivative (MODEL.md
+                   section 4) or the paper's literal partial derivative ("total")
 simulation.method, rtol, atol   solver ("tsit5", 1e-8, 1e-12)
 simulation.max_steps  step limit per segment between jumps (200000)
 roughness.model    "smooth" | "power-law" | "filter" | "german-low" | "german-high"
@@ -36,6 +40,9 @@ roughness.wavelength_min, wavelength_max   band, m (0.5, 100)
 roughness.r_f, strength   filter model (1/r_f) h' + h = W: rad/m, m²/(rad/m)
 roughness.n_components, dx   cosines and grid spacing of the generated profile
                    (enough for the window; wavelength_min/10)
+roughness.amplitudes  "gaussian" | "fixed": random (Rayleigh) amplitudes per
+                   frequency bin, every profile a sample of the Gaussian process,
+                   or each bin's exact power with random phases only ("gaussian")
 roughness.seed     realization r uses fold_in(PRNGKey(seed), r) (0)
 =================  ==========================================================
 """
@@ -92,6 +99,7 @@ DEFAULTS = {
         "rtol": 1e-8,
         "atol": 1e-12,
         "max_steps": 200_000,
+        "gap_rate": "total",
     },
     "roughness": {
         "model": "power-law",
@@ -103,6 +111,7 @@ DEFAULTS = {
         "strength": None,
         "n_components": None,
         "dx": None,
+        "amplitudes": "gaussian",
         "seed": 0,
     },
 }
@@ -113,10 +122,12 @@ _VEHICLE_KEYS = {
     "moving-force": {"loads", "offsets"},
 }
 _METHODS = ("tsit5", "dopri5", "dopri8")
+_GAP_RATES = ("total", "partial")
+_AMPLITUDES = ("gaussian", "fixed")
 _INT_KEYS = {"guideway.n_spans", "guideway.n_modes", "vehicle.n_cars", "simulation.n_save", "simulation.max_steps",
              "roughness.n_components", "roughness.seed"}
 _BOOL_KEYS = {"guideway.rigid"}
-_STR_KEYS = {"vehicle.type", "simulation.method", "roughness.model"}
+_STR_KEYS = {"vehicle.type", "simulation.method", "simulation.gap_rate", "roughness.model", "roughness.amplitudes"}
 _ROUGHNESS_MODELS = ("smooth", "power-law", "filter", "german-low", "german-high")
 _LIST_KEYS = {"guideway.span_length", "vehicle.loads", "vehicle.offsets", "simulation.probes",
               "suspension.kp", "suspension.cp", "suspension.ks", "suspension.cs"}
@@ -210,6 +221,8 @@ class Config:
         check_positive("simulation.atol", sim["atol"])
         check_int("simulation.n_save", sim["n_save"], 3)
         check_int("simulation.max_steps", sim["max_steps"], 1)
+        if sim["gap_rate"] not in _GAP_RATES:
+            raise ValueError(f"simulation.gap_rate must be one of {', '.join(_GAP_RATES)}, got {sim['gap_rate']!r}")
         rough = self.data["roughness"]
         if rough["model"] not in _ROUGHNESS_MODELS:
             raise ValueError(f"roughness.model must be one of {', '.join(_ROUGHNESS_MODELS)}, got {rough['model']!r}")
@@ -218,6 +231,9 @@ class Config:
         if rough["dx"] is not None:
             check_positive("roughness.dx", rough["dx"])
         check_int("roughness.seed", rough["seed"], 0)
+        if rough["amplitudes"] not in _AMPLITUDES:
+            raise ValueError(f"roughness.amplitudes must be one of {', '.join(_AMPLITUDES)}, "
+                             f"got {rough['amplitudes']!r}")
         self.psd()
         # building the models runs every range check of the constructors
         g, _ = self.build()
@@ -235,6 +251,10 @@ class Config:
     @property
     def speed(self) -> float:
         return float(self.data["simulation"]["speed"])
+
+    @property
+    def gap_rate(self) -> str:
+        return str(self.data["simulation"]["gap_rate"])
 
     @property
     def tail_s(self) -> float:
@@ -262,9 +282,10 @@ class Config:
         if v["type"] == "maglev-car":
             return MaglevCar(length=v["length"], car_mass=v["car_mass"], pitch_inertia=v["pitch_inertia"],
                              frame_mass_total=v["frame_mass_total"], suspension=self.suspension(),
-                             n_cars=v["n_cars"], car_spacing=v["car_spacing"])
+                             n_cars=v["n_cars"], car_spacing=v["car_spacing"], gap_rate=self.gap_rate)
         if v["type"] == "sprung-mass":
-            return SprungMass(mass=float(v["mass"]), stiffness=float(v["stiffness"]), damping=float(v["damping"]))
+            return SprungMass(mass=float(v["mass"]), stiffness=float(v["stiffness"]), damping=float(v["damping"]),
+                              gap_rate=self.gap_rate)
         return MovingForces(loads=v["loads"], offsets=v["offsets"])
 
     @property
@@ -295,16 +316,40 @@ class Config:
         g, v = self.build()
         r = self.data["roughness"]
         return ProfileGenerator.covering(self.psd(), g, v, max_speed or self.speed, self.tail_s,
-                                         dx=r["dx"], n_components=r["n_components"])
+                                         dx=r["dx"], n_components=r["n_components"], amplitudes=r["amplitudes"])
 
     def build(self):
         """``(guideway, vehicle)`` described by this configuration."""
         return self.guideway(), self.vehicle()
 
-    def solver(self) -> SolverConfig:
+    def n_save(self, max_speed: float | None = None) -> int:
+        """Saved instants of a run: ``simulation.n_save`` when the file sets it, else
+        the default 2001 raised to what the roughness band needs at ``max_speed``
+        (default ``simulation.speed``): at least
+        :data:`~maglev_jax.resolution.SAVES_PER_WAVELENGTH` saved instants per
+        shortest wavelength over the window, so the default rough runs pass
+        :func:`~maglev_jax.resolution.check_resolution`."""
         s = self.data["simulation"]
-        return SolverConfig(method=s["method"], rtol=float(s["rtol"]), atol=float(s["atol"]), n_save=s["n_save"],
-                            max_steps=s["max_steps"])
+        if "simulation.n_save" in self.given:
+            return int(s["n_save"])
+        psd = self.psd()
+        if psd is None:
+            return int(s["n_save"])
+        from .coupling import CoupledSystem
+        from .resolution import SAVES_PER_WAVELENGTH
+
+        V = float(max_speed or self.speed)
+        g, v = self.build()
+        t_end = float(CoupledSystem(g, v, V).crossing_time()) + self.tail_s
+        need = math.ceil(SAVES_PER_WAVELENGTH * V * t_end / float(psd.wavelength_min) * (1 - 1e-12)) + 1
+        return max(int(s["n_save"]), need)
+
+    def solver(self, max_speed: float | None = None) -> SolverConfig:
+        """The :class:`~maglev_jax.solve.SolverConfig` of ``[simulation]``, with
+        :meth:`n_save` for runs up to ``max_speed`` (default ``simulation.speed``)."""
+        s = self.data["simulation"]
+        return SolverConfig(method=s["method"], rtol=float(s["rtol"]), atol=float(s["atol"]),
+                            n_save=self.n_save(max_speed), max_steps=s["max_steps"])
 
     def to_toml(self) -> str:
         """The full parameter set as TOML text (``None`` entries omitted)."""

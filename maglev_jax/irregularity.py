@@ -17,14 +17,45 @@ Profiles:
 Random generators, pure functions of a ``jax.random`` key (jit and vmap over
 keys), for the spectra of :mod:`maglev_jax.spectra`:
 
-* :func:`spectral_profile`: spectral representation (random phases and one
-  random wavenumber per bin) for any :class:`~maglev_jax.spectra.PSD`;
+* :func:`spectral_profile`: spectral representation (one random wavenumber per
+  bin) for any :class:`~maglev_jax.spectra.PSD`;
 * :func:`filter_profile`: exact discretisation of the first-order filter of
-  eq. 12 (:class:`~maglev_jax.spectra.FilterPSD`);
+  eq. 12 (:class:`~maglev_jax.spectra.FilterPSD`), an exact Gaussian path;
 * :func:`periodic_profile`: spectral representation on the harmonics of a
-  period ``P`` (random phases, fixed wavenumbers ``2π m/P``), a
-  :class:`PeriodicProfile` that can be sampled on any grid of spacing ``P/N``
-  exactly by one inverse real FFT (the fast engine's profiles).
+  period ``P`` (fixed wavenumbers ``2π m/P``), a :class:`PeriodicProfile` that
+  can be sampled on any grid of spacing ``P/N`` exactly by one inverse real FFT
+  (the fast engine's profiles).
+
+Amplitudes (``amplitudes=``, :data:`AMPLITUDES`; MODEL.md section 5). Both
+spectral generators give bin ``k``, of power ``p_k = ∫_bin S dΩ``, the Fourier
+coefficient ``c_k`` of ``h = Σ_k Re(c_k e^{i Ω_k x})``:
+
+* ``"gaussian"`` (default): ``c_k = a_k (ξ₁ + i ξ₂)/√2``, ``ξ`` independent
+  ``N(0, 1)``, ``a_k = sqrt(2 p_k)``; drawn as ``c_k = a_k R_k e^{i φ_k}`` with a
+  Rayleigh ``R_k = sqrt(E_k)``, ``E_k ~ Exp(1)`` (``E[R_k²] = 1``) and a uniform
+  ``φ_k``, the same law. ``E[h²]`` is the band variance and every realization
+  is a sample of the Gaussian process (given the wavenumbers), so the scatter
+  of a response over realizations, its percentiles and exceedances are those
+  of the Gaussian process;
+* ``"fixed"``: ``c_k = a_k e^{i φ_k}``, each bin's exact power with a random
+  phase only (the classical spectral representation, this package's rule
+  before the option existed, reproduced bit for bit for the same key). The
+  PSD is right but every realization carries the same power in every bin:
+  with a few long-wave bins holding most of the variance (``S ∝ Ω⁻²``), the
+  scatter over realizations is understated. Over a 143 m window of the default
+  power law, the coefficient of variation of the window's mean square
+  ``(1/T)∫h²dx`` is 0.27 with the window's default 570 bins instead of 0.43
+  with Gaussian amplitudes (0.42 for the Gaussian process of the continuous
+  PSD); on the harmonics of a period equal to the window it is 0 instead of
+  0.44. In a fast-engine study of the paper's car on rigid track at 150 m/s
+  the standard deviation of the car-body RMS acceleration over 2000
+  realizations is 0.0092 m/s² with fixed amplitudes, 0.0186 with Gaussian
+  ones.
+
+For the same key the two options share the wavenumbers and phases; the
+Gaussian one multiplies each amplitude by ``R_k``, drawn from an
+independent stream, ``fold_in(key, _AMPLITUDE_STREAM)`` (common random numbers
+between the options).
 """
 
 from __future__ import annotations
@@ -51,7 +82,38 @@ __all__ = [
     "grid_size",
     "PeriodicProfile",
     "periodic_profile",
+    "AMPLITUDES",
 ]
+
+#: Amplitude rules of the random spectral generators: ``"gaussian"`` (default,
+#: complex Gaussian Fourier coefficients) and ``"fixed"`` (each bin's exact power,
+#: random phases only).
+AMPLITUDES = ("gaussian", "fixed")
+
+
+def _check_amplitudes(amplitudes) -> str:
+    """``amplitudes`` if it is one of :data:`AMPLITUDES`, else ``ValueError``."""
+    if not isinstance(amplitudes, str) or amplitudes not in AMPLITUDES:
+        raise ValueError(f"roughness.amplitudes must be one of {', '.join(repr(a) for a in AMPLITUDES)}, "
+                         f"got {amplitudes!r}")
+    return amplitudes
+
+
+#: ``fold_in`` datum of the Rayleigh amplitude factors' key. Not a small integer:
+#: with partitionable Threefry, ``fold_in(key, i)`` is ``split(key, n)[i]``, so
+#: ``fold_in(key, 1)`` would be the phases' key ``split(key)[1]`` and the amplitudes
+#: would be functions of the phases.
+_AMPLITUDE_STREAM = 0x5261796C
+
+
+def _rayleigh(key, amplitudes: str, n: int):
+    """Amplitude factors ``R_k``: Rayleigh with ``E[R²] = 1`` (``sqrt`` of an
+    ``Exp(1)`` variate, drawn from ``fold_in(key, _AMPLITUDE_STREAM)``,
+    independent of the phases and wavenumbers) for ``"gaussian"``, ``None`` for
+    ``"fixed"``."""
+    if amplitudes == "fixed":
+        return None
+    return jnp.sqrt(jax.random.exponential(jax.random.fold_in(key, _AMPLITUDE_STREAM), (n,), dtype=float))
 
 
 class Irregularity(eqx.Module):
@@ -102,7 +164,8 @@ class CosineSum(Irregularity):
 # ---------------------------------------------------------------------------
 
 
-def spectral_profile(key, psd: PSD, n_components: int | None = None, length: float | None = None) -> CosineSum:
+def spectral_profile(key, psd: PSD, n_components: int | None = None, length: float | None = None,
+                     amplitudes: str = "gaussian") -> CosineSum:
     r"""Random profile with the target PSD by the spectral representation.
 
     The band ``[Ω_min, Ω_max]`` of ``psd`` is split into ``N`` equal bins of
@@ -110,12 +173,25 @@ def spectral_profile(key, psd: PSD, n_components: int | None = None, length: flo
 
         Ω_k = Ω_min + (k + u_k) ΔΩ,   u_k ~ U(0, 1),
         φ_k ~ U(0, 2π),
-        a_k = sqrt(2 ∫_{Ω_min + kΔΩ}^{Ω_min + (k+1)ΔΩ} S dΩ),
+        a_k = sqrt(2 p_k),   p_k = ∫_{Ω_min + kΔΩ}^{Ω_min + (k+1)ΔΩ} S dΩ,
 
-    so ``h = Σ a_k cos(Ω_k x + φ_k)`` has variance ``Σ a_k²/2 = psd.variance()``
-    exactly, and its expected PSD is ``S`` averaged over each bin. The random
+    and ``h = Σ A_k cos(Ω_k x + φ_k)`` with
+
+    * ``amplitudes="gaussian"`` (default): ``A_k = a_k R_k``, ``R_k`` Rayleigh with
+      ``E[R_k²] = 1`` (``R_k = sqrt(E_k)``, ``E_k ~ Exp(1)``), i.e. the complex
+      Fourier coefficient ``A_k e^{iφ_k} = a_k (ξ₁ + i ξ₂)/√2`` is Gaussian: given
+      the wavenumbers the profile is a Gaussian process with covariance
+      ``Σ p_k cos(Ω_k τ)``, and ``E[h²] = Σ p_k = psd.variance()``;
+    * ``amplitudes="fixed"``: ``A_k = a_k``, random phases only: the variance
+      ``Σ a_k²/2 = psd.variance()`` holds exactly in every realization, which
+      understates the scatter of anything computed from the profile over
+      realizations (MODEL.md section 5). Bit for bit the profiles of this
+      function before the option existed.
+
+    Either way the expected PSD is ``S`` averaged over each bin, and the random
     wavenumber inside each bin keeps the profile from repeating with period
-    ``2π/ΔΩ``.
+    ``2π/ΔΩ``. For the same key the options share ``Ω_k`` and ``φ_k``
+    (``split(key)``); the ``R_k`` come from ``fold_in(key, _AMPLITUDE_STREAM)``.
 
     Arguments:
         key: a ``jax.random`` key.
@@ -127,10 +203,12 @@ def spectral_profile(key, psd: PSD, n_components: int | None = None, length: flo
             record of that length; needs a concrete ``psd``), else 1024.
         length: length of guideway (m) the profile will be used over; only sets
             the default ``n_components``.
+        amplitudes: ``"gaussian"`` (default) or ``"fixed"`` (:data:`AMPLITUDES`).
 
     Returns:
         A :class:`CosineSum` (exact ``h`` and ``h'``).
     """
+    amplitudes = _check_amplitudes(amplitudes)
     if n_components is None:
         if length is None:
             n_components = 1024
@@ -151,7 +229,11 @@ def spectral_profile(key, psd: PSD, n_components: int | None = None, length: flo
     edges_lo = lo + idx * d_omega
     edges_hi = jnp.where(idx == n - 1, hi, lo + (idx + 1) * d_omega)
     power = jnp.maximum(psd.band_integral(edges_lo, edges_hi), 0.0)
-    return CosineSum(amplitudes=jnp.sqrt(2.0 * power), wavenumbers=lo + (idx + u) * d_omega, phases=phases)
+    amp = jnp.sqrt(2.0 * power)
+    r = _rayleigh(key, amplitudes, n)
+    if r is not None:
+        amp = amp * r
+    return CosineSum(amplitudes=amp, wavenumbers=lo + (idx + u) * d_omega, phases=phases)
 
 
 # ---------------------------------------------------------------------------
@@ -214,12 +296,16 @@ class HermiteProfile(Irregularity):
         dx: grid spacing (m).
         h: samples of ``h`` (m), ``(n,)``, ``n ≥ 2``.
         dh: samples of ``h'``, ``(n,)``.
+        wavelength_min: static; the shortest wavelength (m) of the sampled profile's
+            content when it is known (a band-limited spectral profile), else ``None``
+            (then only the grid's ``2 dx`` bounds it). Read by the resolution check.
     """
 
     x0: jax.Array
     dx: jax.Array
     h: jax.Array
     dh: jax.Array
+    wavelength_min: float | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         _check_grid(self.x0, self.dx, ("irregularity.h", "irregularity.dh"), (self.h, self.dh))
@@ -297,7 +383,7 @@ def _on_grid(profile: Irregularity, x0, dx, n: int, chunk: int = 1024):
     return h.reshape(-1)[:n], dh.reshape(-1)[:n]
 
 
-def sample_profile(profile: Irregularity, x0, length, dx) -> HermiteProfile:
+def sample_profile(profile: Irregularity, x0, length, dx, wavelength_min=None) -> HermiteProfile:
     """Sample a profile's ``h`` and ``h'`` on a uniform grid for Hermite interpolation.
 
     The grid is ``x_j = x0 + j dx``, ``j = 0 … n−1``, ``n = ceil(length/dx) + 1``.
@@ -311,6 +397,9 @@ def sample_profile(profile: Irregularity, x0, length, dx) -> HermiteProfile:
         length: length covered (m); a concrete number (it sets ``n``).
         dx: spacing (m); a concrete number. ``dx = λ_min/10`` reproduces a
             spectral profile to about 1e-3 in ``h`` and 1e-2 in ``h'``.
+        wavelength_min: the shortest wavelength of ``profile``'s content (m), e.g.
+            the PSD band's, recorded on the result for the resolution check
+            (ignored when traced).
 
     Returns:
         A :class:`HermiteProfile` with samples ``h(x_j)``, ``h'(x_j)``.
@@ -319,7 +408,8 @@ def sample_profile(profile: Irregularity, x0, length, dx) -> HermiteProfile:
     x0 = jnp.asarray(x0, float)
     dx_a = jnp.asarray(float(np.asarray(dx)), float)
     h, dh = _on_grid(profile, x0, dx_a, n)
-    return HermiteProfile(x0=x0, dx=dx_a, h=h, dh=dh)
+    lam = float(np.asarray(wavelength_min)) if wavelength_min is not None and is_concrete(wavelength_min) else None
+    return HermiteProfile(x0=x0, dx=dx_a, h=h, dh=dh, wavelength_min=lam)
 
 
 # ---------------------------------------------------------------------------
@@ -449,26 +539,40 @@ class PeriodicProfile(Irregularity):
         return h[:n], dh[:n]
 
 
-def periodic_profile(key, psd: PSD, period: float) -> PeriodicProfile:
+def periodic_profile(key, psd: PSD, period: float, amplitudes: str = "gaussian") -> PeriodicProfile:
     r"""Random profile with the target PSD on the harmonics of ``period``.
 
     The harmonics ``Ω_m = 2π m/P`` inside the band ``[Ω_min, Ω_max]`` each take
-    the power of their bin ``[Ω_m − ΔΩ/2, Ω_m + ΔΩ/2] ∩ band`` (``ΔΩ = 2π/P``):
+    the power ``p_m`` of their bin ``[Ω_m − ΔΩ/2, Ω_m + ΔΩ/2] ∩ band``
+    (``ΔΩ = 2π/P``), ``a_m = sqrt(2 p_m)``, ``φ_m ~ U(0, 2π)``:
 
-        c_m = a_m e^{i φ_m},   a_m = sqrt(2 ∫_bin S dΩ),   φ_m ~ U(0, 2π),
+    * ``amplitudes="gaussian"`` (default): ``c_m = a_m R_m e^{i φ_m}``, ``R_m``
+      Rayleigh with ``E[R_m²] = 1`` (``sqrt`` of an ``Exp(1)`` variate), i.e.
+      ``c_m = a_m (ξ₁ + i ξ₂)/√2`` with ``ξ`` independent ``N(0, 1)``: the profile
+      is a periodic Gaussian process with covariance ``Σ_m p_m cos(Ω_m τ)`` and
+      ``E[h²]`` is the band variance. Over a window of length ``T ≪ P`` its
+      statistics approach those of the Gaussian process of PSD ``S``.
+    * ``amplitudes="fixed"``: ``c_m = a_m e^{i φ_m}``, random phases only: the
+      variance ``Σ a_m²/2`` is the band's exactly in every realization (and the
+      mean square over a whole period does not scatter at all), which
+      understates the scatter over realizations (MODEL.md section 5). Bit for
+      bit the profiles of this function before the option existed.
 
-    so the variance ``Σ a_m²/2`` is the band's exactly and the expected PSD is
-    ``S`` averaged over each bin. The profile repeats with period ``P``: choose
-    ``P`` longer than the stretch of track a run sees.
+    Either way the expected PSD is ``S`` averaged over each bin. The profile
+    repeats with period ``P``: choose ``P`` longer than the stretch of track a
+    run sees. For the same key the options share the phases (drawn from
+    ``key``); the ``R_m`` come from ``fold_in(key, _AMPLITUDE_STREAM)``.
 
     Arguments:
         key: a ``jax.random`` key.
         psd: the target :class:`~maglev_jax.spectra.PSD` (concrete band).
         period: ``P`` (m), concrete.
+        amplitudes: ``"gaussian"`` (default) or ``"fixed"`` (:data:`AMPLITUDES`).
 
     Returns:
         A :class:`PeriodicProfile`.
     """
+    amplitudes = _check_amplitudes(amplitudes)
     check_positive("roughness.period", period)
     with jax.ensure_compile_time_eval():
         band = psd.band()
@@ -486,5 +590,8 @@ def periodic_profile(key, psd: PSD, period: float) -> PeriodicProfile:
     b = np.minimum((m + 0.5) * d_om, hi)
     power = jnp.maximum(psd.band_integral(jnp.asarray(a), jnp.asarray(b)), 0.0)
     amp = jnp.sqrt(2.0 * power)
+    r = _rayleigh(key, amplitudes, m.size)
+    if r is not None:
+        amp = amp * r
     phase = jax.random.uniform(key, (m.size,), dtype=float, minval=0.0, maxval=2 * jnp.pi)
     return PeriodicProfile(coef_re=amp * jnp.cos(phase), coef_im=amp * jnp.sin(phase), period=P, m0=m_lo)

@@ -3,7 +3,15 @@
 Each run draws one guideway profile from a PSD (MODEL.md section 5) with a key
 ``fold_in(PRNGKey(seed), r)`` for realization ``r`` (the same profile at every
 speed: common random numbers), simulates the crossing and keeps only per-run
-metrics. Runs are grouped in chunks of one speed; each finished chunk is written
+metrics. The profiles are samples of the Gaussian process of the PSD by default
+(complex Gaussian Fourier coefficients: Rayleigh amplitudes, uniform phases;
+the filter model's exact Gaussian AR(1) path), so the scatter, percentiles and
+exceedances over realizations are the Gaussian process's;
+``ProfileGenerator(amplitudes="fixed")`` (``roughness.amplitudes = "fixed"``)
+keeps each bin's exact power with random phases only, the former rule, which
+understates the scatter.
+
+Runs are grouped in chunks of one speed; each finished chunk is written
 to disk at once (write-then-rename), so an interrupted study (Ctrl-C, SIGKILL)
 resumes without recomputing them and ends with the results of an uninterrupted
 run. A chunk is split over all local devices (``jax.shard_map``); with several
@@ -62,16 +70,22 @@ FORMAT_VERSION = 1
 class ProfileGenerator(eqx.Module):
     """Draws guideway profiles over a fixed stretch of track.
 
-    The profile is built as a sum of cosines (spectral representation) and, for
-    speed, sampled on a grid of spacing ``dx`` with its exact slope and
-    interpolated by cubic Hermite polynomials; the first-order filter model uses
-    its exact discretisation instead. ``psd = None`` gives a smooth guideway.
+    The profile is built as a sum of cosines (spectral representation,
+    :func:`~maglev_jax.irregularity.spectral_profile`) and, for speed, sampled on
+    a grid of spacing ``dx`` with its exact slope and interpolated by cubic
+    Hermite polynomials; the first-order filter model uses its exact (Gaussian)
+    discretisation instead, whatever ``amplitudes`` says. ``psd = None`` gives a
+    smooth guideway. The fast engine draws its periodic profiles with the same
+    ``amplitudes`` (:func:`fast_chunk_runner`).
 
     Fields:
         psd: a :mod:`~maglev_jax.spectra` model, or ``None``.
         x0, length: stretch of track covered (m); static.
         dx: grid spacing (m); static.
         n_components: cosines in the spectral representation; static.
+        amplitudes: ``"gaussian"`` (default: random Rayleigh amplitudes, every
+            profile a sample of the Gaussian process) or ``"fixed"`` (each bin's
+            exact power, random phases only); static.
     """
 
     psd: object
@@ -79,8 +93,10 @@ class ProfileGenerator(eqx.Module):
     length: float = eqx.field(static=True)
     dx: float = eqx.field(static=True)
     n_components: int = eqx.field(static=True)
+    amplitudes: str = eqx.field(static=True, default="gaussian")
 
     def __check_init__(self):
+        from .irregularity import AMPLITUDES
         from .spectra import PSD
 
         if self.psd is not None and not isinstance(self.psd, PSD):
@@ -89,6 +105,9 @@ class ProfileGenerator(eqx.Module):
         check_positive("generator.length", self.length)
         check_positive("generator.dx", self.dx)
         check_int("generator.n_components", self.n_components, 1)
+        if not isinstance(self.amplitudes, str) or self.amplitudes not in AMPLITUDES:
+            raise ValueError(f"roughness.amplitudes must be one of {', '.join(repr(a) for a in AMPLITUDES)}, "
+                             f"got {self.amplitudes!r}")
 
     def __call__(self, key):
         """The profile (an :class:`~maglev_jax.irregularity.Irregularity`) for ``key``."""
@@ -96,11 +115,12 @@ class ProfileGenerator(eqx.Module):
             return Smooth()
         if isinstance(self.psd, FilterPSD):
             return filter_profile(key, self.psd, self.x0, self.length, self.dx)
-        cos = spectral_profile(key, self.psd, n_components=self.n_components, length=self.length)
-        return sample_profile(cos, self.x0, self.length, self.dx)
+        cos = spectral_profile(key, self.psd, n_components=self.n_components, length=self.length,
+                               amplitudes=self.amplitudes)
+        return sample_profile(cos, self.x0, self.length, self.dx, wavelength_min=self.psd.wavelength_min)
 
     @staticmethod
-    def covering(psd, guideway, vehicle, max_speed, tail_s, dx=None, n_components=None):
+    def covering(psd, guideway, vehicle, max_speed, tail_s, dx=None, n_components=None, amplitudes="gaussian"):
         """A generator whose stretch covers every contact over the whole window at
         speeds up to ``max_speed`` (m/s)."""
         check_positive("max_speed", max_speed)
@@ -110,13 +130,13 @@ class ProfileGenerator(eqx.Module):
         x0 = -d_max - 1.0
         length = float(guideway.total_length()) + 2 * d_max + float(max_speed) * float(tail_s) + 2.0
         if psd is None:
-            return ProfileGenerator(None, x0, length, 1.0, 1)
+            return ProfileGenerator(None, x0, length, 1.0, 1, amplitudes)
         lam_min = float(psd.wavelength_min)
         dx = lam_min / 10.0 if dx is None else float(dx)
         if n_components is None:
             om_min, om_max = (float(v) for v in psd.band())
             n_components = max(64, int(math.ceil((om_max - om_min) * 2 * length / (2 * np.pi))))
-        return ProfileGenerator(psd, x0, length, dx, int(n_components))
+        return ProfileGenerator(psd, x0, length, dx, int(n_components), amplitudes)
 
 
 def run_metrics(guideway, vehicle, speed, key, generator: ProfileGenerator, *, tail_s=0.5,
@@ -180,9 +200,10 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
 
     Arguments:
         guideway, vehicle, speed, tail_s, probes: the run (concrete).
-        generator: the roughness generator (its PSD sets the spectrum; with a
-            uniform plan the profiles are periodic spectral realizations sampled
-            by FFT, otherwise the generator's own).
+        generator: the roughness generator (its PSD sets the spectrum, its
+            ``amplitudes`` the amplitude rule; with a uniform plan the profiles
+            are periodic spectral realizations sampled by FFT, otherwise the
+            generator's own).
         dx: position step (m); default ``min(default_dx, λ_min/10)`` (see
             :func:`~maglev_jax.engine.default_dx`; with the explicit ``rk6``
             ``0.35 V/ω_max``, with ``gl6`` 40 steps per wavelength of the highest
@@ -192,7 +213,9 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
 
     Returns:
         ``(run, info)``: the function and a dict with ``dx``, ``n_steps``,
-        ``tail_s`` (the tail actually integrated) and ``profile`` (its kind).
+        ``tail_s`` (the tail actually integrated) and ``profile`` (its kind and
+        amplitude rule, e.g. ``"periodic spectral, gaussian amplitudes, period
+        204.5 m, FFT 4096"`` for the paper case at 150 m/s).
     """
     from .engine import build_maps, default_dx, run_batch, step_plan
     from .irregularity import periodic_profile
@@ -213,10 +236,13 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
         k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
         n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
         period = n_fft * plan.uniform_h
-        kind = f"periodic spectral, period {period:.4g} m, FFT {n_fft}"
-        profile_of = lambda k: periodic_profile(k, psd, period)  # noqa: E731
+        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
+        profile_of = lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes)  # noqa: E731
+    elif isinstance(psd, FilterPSD):
+        kind = "generator, filter (exact Gaussian AR(1) path)"
+        profile_of = generator
     else:
-        kind = "generator"
+        kind = f"generator, spectral, {generator.amplitudes} amplitudes"
         profile_of = generator
 
     def run(maps, keys):

@@ -19,7 +19,8 @@ Time scales, with ``V`` the speed:
   shortest span ``L_min`` (half a sine over the span);
 * ``λ_min``: the shortest roughness wavelength: the PSD's ``wavelength_min``
   in a Monte Carlo study; for a profile, ``2π / max |Ω_k|`` of a
-  :class:`~maglev_jax.irregularity.CosineSum` or twice the grid spacing
+  :class:`~maglev_jax.irregularity.CosineSum`, the band's ``wavelength_min``
+  recorded on a sampled spectral profile, or else twice the grid spacing
   (the shortest wave the grid carries) of a sampled profile;
 * ``Δt_save = t_end / (n_save − 1)``: the spacing of the saved instants, at
   which accelerations, peaks, RMS values and the ride index are evaluated.
@@ -74,7 +75,9 @@ def shortest_wavelength(irregularity) -> float | None:
     """Shortest wavelength (m) an irregularity carries, or ``None`` (smooth or unknown).
 
     A :class:`~maglev_jax.irregularity.CosineSum` gives ``2π / max |Ω_k|``; a
-    sampled profile (``HermiteProfile``/``LinearProfile``) twice its grid spacing.
+    sampled spectral profile the band's shortest wavelength it records (at least
+    twice its grid spacing); any other sampled profile (``HermiteProfile``/
+    ``LinearProfile``) twice its grid spacing.
     """
     from .irregularity import CosineSum, HermiteProfile, LinearProfile
 
@@ -84,6 +87,9 @@ def shortest_wavelength(irregularity) -> float | None:
         om = np.abs(np.asarray(irregularity.wavenumbers, float))
         om = om[np.asarray(irregularity.amplitudes, float).reshape(om.shape) != 0] if om.size else om
         return 2 * math.pi / float(np.max(om)) if om.size and np.max(om) > 0 else None
+    if isinstance(irregularity, HermiteProfile) and irregularity.wavelength_min is not None:
+        # a band-limited profile: its own shortest wave, or the grid's where that is coarser
+        return max(float(irregularity.wavelength_min), 2.0 * float(np.max(np.asarray(irregularity.dx, float))))
     if isinstance(irregularity, (HermiteProfile, LinearProfile)):
         return 2.0 * float(np.max(np.asarray(irregularity.dx, float)))
     return None

@@ -247,12 +247,23 @@ def test_gradients_match_finite_differences(paper):
         assert np.allclose(J[:, i], fd, rtol=1e-5, atol=1e-14 * np.max(np.abs(fd))), (i, J[:, i], fd)
 
 
+def test_partial_gap_rate_matches_diffrax():
+    """The fast engine steps the same linear rows (coupling.accel_rows) with the
+    paper's partial gap rate: it agrees with the adaptive solver there too."""
+    g, car = mj.paper_guideway(n_spans=2, n_modes=10), mj.paper_car(gap_rate="partial")
+    plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
+    ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.5), solver=TIGHT)
+    o = jax.jit(lambda: engine.run_fast(g, car, V, plan=plan))()
+    assert np.all(np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1) < 1e-6)
+    assert abs(float(o["ride_index"]) / float(mj.ride_index(ref)) - 1) < 5e-6
+
+
 # --- periodic profiles -----------------------------------------------------------------
 
 
 def test_periodic_profile_fft_equals_direct_sum_and_variance(psd):
     P = 409.6
-    prof = periodic_profile(jax.random.PRNGKey(3), psd, P)
+    prof = periodic_profile(jax.random.PRNGKey(3), psd, P, amplitudes="fixed")
     assert isinstance(prof, PeriodicProfile)
     x0 = -17.3
     h, dh = prof.on_grid(x0, 8192, 5000)

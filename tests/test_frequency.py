@@ -27,7 +27,10 @@ def rough_runs():
     psd = mj.spectra.PowerLaw(A=4.032e-7, w=2.0, wavelength_min=2.0, wavelength_max=100.0)
     g = mj.make_guideway(40, 24.768, rigid=True)  # 991 m of rigid track, 9.9 s at 100 m/s
     car = mj.paper_car()
-    gen = ProfileGenerator.covering(psd, g, car, V, 0.0)
+    # fixed amplitudes (random phases and wavenumbers only): the same expected PSD as the default
+    # Gaussian profiles with far less scatter of each realization's bin power, so that the mean
+    # PSD over 48 realizations tests the transfer function to a few per cent
+    gen = ProfileGenerator.covering(psd, g, car, V, 0.0, amplitudes="fixed")
     solver = mj.SolverConfig(rtol=1e-7, atol=1e-11, n_save=5001)
     run = jax.jit(jax.vmap(lambda k: mj.simulate(g, car, V, irregularity=gen(k), tail_s=0.0,
                                                  solver=solver).car_body_accel[:, 0]))
@@ -68,18 +71,23 @@ def test_mean_psd_matches_transfer_function(rough_runs):
     pred = np.zeros_like(w)
     pred[sel0] = welch_expectation(psd_hz, f[sel0], nperseg, 1.0 / dt) / (2 * np.pi)
     om_lo, om_hi = (V * float(b) for b in psd.band())
-    # compare in log-spaced bins well inside the band (Welch leakage smears the edges);
-    # 48 realizations × 7 segments of 2 s: relative scatter of a bin mean ≈ 1/sqrt(336 n_bin) < 3 %.
+    # compare in log-spaced bins well inside the band (Welch leakage smears the edges): within
+    # 10 %, and within 4 standard errors of the mean over the realizations (estimated from them)
+    # plus 2 % for the Welch estimate's bias.
     # The prediction is |H|² S_t seen through the same Welch window (its leakage matters next to
     # the band edge, where the response is largest).
+    per_run = P / (2 * np.pi)
     edges = np.geomspace(1.5 * om_lo, 0.9 * om_hi, 8)
-    ratios = []
+    ratios, errors = [], []
     for lo, hi in zip(edges[:-1], edges[1:]):
         sel = (w >= lo) & (w < hi)
         assert sel.sum() >= 2
+        r_k = per_run[:, sel].sum(1) / pred[sel].sum()
         ratios.append(mean[sel].sum() / pred[sel].sum())
-    print("bin ratios MC / |H|² S_t:", np.round(ratios, 3))
+        errors.append(np.std(r_k, ddof=1) / np.sqrt(r_k.size))
+    print("bin ratios MC / |H|² S_t:", np.round(ratios, 3), "standard errors:", np.round(errors, 3))
     assert all(0.9 < r < 1.1 for r in ratios), ratios
+    assert all(abs(r - 1) < 4 * e + 0.02 for r, e in zip(ratios, errors)), (ratios, errors)
 
 
 def test_rms_matches_transfer_function(rough_runs):

@@ -196,6 +196,27 @@ def test_paper_case_passes_the_resolution_check():
     assert resolution_issues(g, car, 150.0, wavelength_min=0.5) == []
 
 
+def test_default_rough_runs_pass_the_check_and_n_save_follows_the_band():
+    """A generated (Hermite-sampled) spectral profile carries its band's shortest
+    wavelength, so the default rough run at 150 m/s (2001 instants, 0.5 m waves)
+    passes; the grid's 2 dx alone would have flagged it. Without n_save in the file
+    the saved instants grow with the band: a 0.05 m band at 150 m/s needs 5726."""
+    cfg = mj.Config.from_dict({"roughness": {"model": "power-law"}})
+    g, car = cfg.build()
+    prof = cfg.profile_generator()(jax.random.PRNGKey(0))
+    assert isinstance(prof, mj.HermiteProfile) and prof.wavelength_min == 0.5
+    assert resolution_issues(g, car, 150.0, solver=cfg.solver(), irregularity=prof) == []
+    bare = mj.HermiteProfile(prof.x0, prof.dx, prof.h, prof.dh)  # no band recorded: 2 dx = 0.1 m
+    assert any("shortest roughness wavelength" in m
+               for m in resolution_issues(g, car, 150.0, solver=cfg.solver(), irregularity=bare))
+    assert cfg.solver().n_save == 2001
+    fine = mj.Config.from_dict({"roughness": {"wavelength_min": 0.05}})
+    assert fine.solver().n_save == 5726 and fine.solver(50.0).n_save > 2001
+    assert resolution_issues(g, car, 150.0, solver=fine.solver(), wavelength_min=0.05) == []
+    set_by_user = mj.Config.from_dict({"roughness": {"wavelength_min": 0.05}, "simulation": {"n_save": 401}})
+    assert set_by_user.solver().n_save == 401
+
+
 @pytest.mark.parametrize("case, needle", [
     ("modes", "guideway.n_modes"),
     ("dt-mode", "steps per period"),
