@@ -84,6 +84,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ride index on the smooth guideway, or its mean over rough realizations (default smooth)")
     p.add_argument("--realizations", type=int, default=4, metavar="K",
                    help="rough realizations, fixed keys of roughness.seed (4)")
+    p.add_argument("--metric", choices=("ride_index", "car_end_peak", "car_end_rms"), default="ride_index",
+                   help="what is minimised per run: the ride index of eq. (30), or the peak or RMS car-end "
+                        "acceleration (the paper's section 5.4); default ride_index")
+    p.add_argument("--tail-s", type=float, default=None, metavar="S",
+                   help="free-vibration tail of the objective's window in s (default simulation.tail_s; "
+                        "0: the crossing alone)")
     p.add_argument("--design", choices=("paper", "per-frame"), default="paper",
                    help="four parameters shared by all frames, or four per frame (default paper)")
     p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="iteration budget")
@@ -219,7 +225,7 @@ def cmd_montecarlo(args) -> int:
     identity = {"parameters": json.loads(json.dumps(cfg.data))}
     try:
         res = run_study(guideway, vehicle, speeds, args.realizations, gen, seed=seed, tail_s=cfg.tail_s,
-                        probes=cfg.probes, solver=cfg.solver(), chunk_size=args.chunk_size, out_dir=args.out,
+                        probes=cfg.probes, solver=cfg.solver(max(speeds)), chunk_size=args.chunk_size, out_dir=args.out,
                         resume=args.resume, identity=identity, progress=True, histories=args.histories,
                         engine=args.engine)
     except ValueError as e:
@@ -305,7 +311,7 @@ def cmd_sweep(args) -> int:
             g, v = c.build()
             identity = {"parameters": json.loads(json.dumps(c.data))}
             try:
-                r = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(), chunk_size=args.chunk_size,
+                r = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(max(speeds)), chunk_size=args.chunk_size,
                                 out_dir=args.out, resume=args.resume, identity=identity, prefix=f"sweep_{n}span")
             except ValueError as e:
                 raise InputError(str(e)) from None
@@ -362,13 +368,16 @@ def cmd_optimize(args) -> int:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
     if args.max_iterations is not None and args.max_iterations < 1:
         raise InputError(f"--max-iterations must be an integer >= 1, got {args.max_iterations}")
+    if args.tail_s is not None and not (args.tail_s >= 0 and args.tail_s < float("inf")):
+        raise InputError(f"--tail-s must be a finite number of seconds >= 0, got {args.tail_s}")
     if args.objective == "rough" and cfg.psd() is None:
         raise InputError("--objective rough needs roughness.model other than 'smooth' in the parameter file")
     if cfg.data["vehicle"]["type"] != "maglev-car":
         raise InputError(f"optimize needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
     try:
         res = optimize_suspension(cfg, method=args.method, objective=args.objective, realizations=args.realizations,
-                                  design=args.design, max_iterations=args.max_iterations)
+                                  design=args.design, max_iterations=args.max_iterations, metric=args.metric,
+                                  tail_s=args.tail_s)
     except ValueError as e:
         raise InputError(str(e)) from None
     out = res.to_dict()

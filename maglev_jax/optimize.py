@@ -12,6 +12,12 @@ Table 4, from Table 5's initial values. Variants:
 * ``objective="rough"``: the mean of ``f_R`` over ``K`` rough realizations with
   fixed keys ``fold_in(PRNGKey(seed), k)`` (common random numbers: the same
   profiles at every design, so the objective is a deterministic function);
+* ``metric``: what is minimised per run: ``"ride_index"`` (eq. 30, default),
+  ``"car_end_peak"`` (the peak car-end acceleration the paper's section 5.4 names,
+  ``max |z̈_v ± (L_v/2) θ̈_v|``) or ``"car_end_rms"`` (its RMS, the worse end);
+* ``tail_s``: the window the RMS values run over: the crossing plus the
+  configuration's free-vibration tail (default 0.5 s), or the crossing alone
+  with ``tail_s=0``;
 * optional penalties: ``+ w_gap · max|air gap| + w_defl · max deflection`` and
   exterior quadratic penalties above chosen limits;
 * ``design="paper"``: four variables shared by every frame; ``"per-frame"``:
@@ -47,7 +53,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from .metrics import ride_index
+from .metrics import rms, ride_index
 from .pattern_search import pattern_search
 from .presets import TABLE4_BOUNDS, TABLE5_OPTIMIZED
 from .solve import SolverConfig, SolverError, simulate
@@ -68,6 +74,7 @@ __all__ = [
     "design_terms",
     "minimize_box",
     "OptimizationResult",
+    "OBJECTIVE_METRICS",
     "optimize_suspension",
     "pareto_front",
     "sensitivities",
@@ -82,6 +89,9 @@ SUSPENSION_PARAMETERS = ("kp", "cp", "ks", "cs")
 
 METHODS = ("gradient", "pattern", "pattern-vmap")
 OBJECTIVES = ("smooth", "rough")
+OBJECTIVE_METRICS = ("ride_index", "car_end_peak", "car_end_rms")
+"""What the objective minimises per run: the ride index of eq. (30), the peak or the
+RMS car-end acceleration (m/s², the worse end of the worse car)."""
 DESIGNS = ("paper", "per-frame")
 
 
@@ -193,14 +203,17 @@ def _relu2(x):
 
 
 class RideObjective(eqx.Module):
-    """Ride index of one car (or train) over the guideway, a pure function of the suspension.
+    """Ride objective of one car (or train) over the guideway, a pure function of the suspension.
 
-    ``J(s) = mean_k f_R(s; h_k) + w_gap · mean_k G_k + w_defl · mean_k D_k
+    ``J(s) = mean_k m(s; h_k) + w_gap · mean_k G_k + w_defl · mean_k D_k
     + ρ [(G/G_lim − 1)₊² + (D/D_lim − 1)₊²]``
 
-    with ``G_k = max_{t,i} |z_f,i − y_i − s_i|`` the peak air-gap variation and
+    with ``m`` the chosen metric (:data:`OBJECTIVE_METRICS`: the ride index ``f_R``
+    of eq. 30 by default, or the peak or RMS car-end acceleration),
+    ``G_k = max_{t,i} |z_f,i − y_i − s_i|`` the peak air-gap variation and
     ``D_k`` the peak guideway deflection over the probes for realization ``k``
-    (one smooth run when ``profiles`` is ``None``).
+    (one smooth run when ``profiles`` is ``None``). RMS values run over the
+    window of ``tail_s`` (the crossing plus that free-vibration tail).
 
     Fields:
         guideway, car, speed, tail_s: the model (traced; the optimiser never owns it).
@@ -212,6 +225,7 @@ class RideObjective(eqx.Module):
         penalty: factor ``ρ`` (m/s²) of the limit penalties.
         probes: deflection probes (static; ``None``: midspans).
         solver: static :class:`~maglev_jax.solve.SolverConfig`.
+        metric: static, one of :data:`OBJECTIVE_METRICS`.
     """
 
     guideway: eqx.Module
@@ -226,27 +240,32 @@ class RideObjective(eqx.Module):
     penalty: jax.Array
     probes: tuple | None = eqx.field(static=True)
     solver: SolverConfig = eqx.field(static=True)
+    metric: str = eqx.field(static=True, default="ride_index")
 
     def _one(self, car, profile):
         r = simulate(self.guideway, car, self.speed, irregularity=profile, tail_s=self.tail_s,
                      probes=None if self.probes is None else jnp.asarray(self.probes), solver=self.solver)
+        ends = r.car_end_accel.reshape(r.car_end_accel.shape[0], -1)
         return {
             "ride_index": ride_index(r),
+            "car_end_peak": jnp.max(jnp.abs(ends)),
+            "car_end_rms": jnp.max(rms(ends, r.t)),
             "air_gap_peak": jnp.max(jnp.abs(r.air_gap)),
             "max_deflection": jnp.max(r.max_deflection()),
             "success": r.success,
         }
 
     def terms(self, suspension: Suspension) -> dict:
-        """Ride index, peak air-gap variation, peak deflection (means over the
-        realizations), the objective ``J`` and the solver success flag."""
+        """Ride index, peak and RMS car-end acceleration, peak air-gap variation, peak
+        deflection (means over the realizations), the objective ``J`` and the solver
+        success flag."""
         car = eqx.tree_at(lambda c: c.suspension, self.car, suspension)
         if self.profiles is None:
             out = self._one(car, None)
         else:
             runs = jax.vmap(lambda p: self._one(car, p))(self.profiles)
             out = {k: (jnp.all(v) if k == "success" else jnp.mean(v)) for k, v in runs.items()}
-        J = (out["ride_index"] + self.air_gap_weight * out["air_gap_peak"]
+        J = (out[self.metric] + self.air_gap_weight * out["air_gap_peak"]
              + self.deflection_weight * out["max_deflection"]
              + self.penalty * (_relu2(out["air_gap_peak"] / self.air_gap_limit - 1.0)
                                + _relu2(out["max_deflection"] / self.deflection_limit - 1.0)))
@@ -266,7 +285,7 @@ class RideObjective(eqx.Module):
 
 def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=None, solver=None,
                    air_gap_weight=0.0, deflection_weight=0.0, air_gap_limit=None, deflection_limit=None,
-                   penalty=1.0) -> RideObjective:
+                   penalty=1.0, metric="ride_index") -> RideObjective:
     """Build the ride objective (see :class:`RideObjective` for the formula).
 
     Arguments:
@@ -280,10 +299,12 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
         air_gap_limit, deflection_limit: limits (m, > 0) above which the
             quadratic penalty ``penalty · (G/G_lim − 1)²`` acts; ``None``: none.
         penalty: factor of the limit penalties (m/s²), >= 0.
+        metric: what is minimised per run, one of :data:`OBJECTIVE_METRICS`.
 
     Returns:
         A :class:`RideObjective`, callable on a :class:`~maglev_jax.vehicle.Suspension`.
     """
+    _check_choice("metric", metric, OBJECTIVE_METRICS)
     for name, v in (("air_gap_weight", air_gap_weight), ("deflection_weight", deflection_weight),
                     ("penalty", penalty)):
         if not (np.isfinite(v) and v >= 0):
@@ -299,7 +320,7 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
         deflection_limit=jnp.asarray(np.inf if deflection_limit is None else deflection_limit, float),
         penalty=jnp.asarray(penalty, float),
         probes=None if probes is None else tuple(float(p) for p in np.atleast_1d(probes)),
-        solver=SolverConfig() if solver is None else solver,
+        solver=SolverConfig() if solver is None else solver, metric=metric,
     )
 
 
@@ -592,6 +613,14 @@ class OptimizationResult:
     solver: object = None
     gradient_mode: str | None = None
     total_s: float = 0.0
+    metric: str = "ride_index"
+    tail_s: float = 0.5
+
+    @property
+    def window(self) -> str:
+        """The window the objective's RMS values and peaks run over, in words."""
+        return ("the crossing alone (tail_s = 0)" if self.tail_s == 0 else
+                f"the crossing plus a {self.tail_s:g} s free-vibration tail")
 
     def suspension_final(self) -> Suspension:
         """The final suspension (per-frame arrays), to re-simulate."""
@@ -638,6 +667,9 @@ class OptimizationResult:
             "compile_s": self.compile_s,
             "total_s": self.total_s,
             "gradient_mode": self.gradient_mode,
+            "metric": self.metric,
+            "tail_s": self.tail_s,
+            "window": self.window,
             "message": self.message,
             "terms_initial": self.terms_initial,
             "terms_final": self.terms_final,
@@ -671,7 +703,8 @@ def _check_choice(name, value, allowed):
 def optimize_suspension(config=None, *, method="gradient", objective="smooth", realizations=4, seed=None,
                         design="paper", n_cars=None, max_iterations=None, names=SUSPENSION_PARAMETERS,
                         bounds=None, gtol=1e-6, ftol=1e-10, pattern_options=None, measure_cost=True, solver=None,
-                        gradient_mode="auto", progress: Callable | None = None, **penalties) -> OptimizationResult:
+                        gradient_mode="auto", progress: Callable | None = None, metric="ride_index",
+                        tail_s=None, **penalties) -> OptimizationResult:
     """Optimise the suspension of a configuration's car for ride comfort.
 
     Arguments:
@@ -700,6 +733,11 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             ``"forward"`` or ``"reverse"``.
         progress: called with each history entry as it is recorded.
         solver: a :class:`~maglev_jax.solve.SolverConfig` instead of the config's.
+        metric: what is minimised per run (:data:`OBJECTIVE_METRICS`): ``"ride_index"``
+            (eq. 30), ``"car_end_peak"`` or ``"car_end_rms"`` (car-end acceleration,
+            the measure the paper's section 5.4 reports).
+        tail_s: the free-vibration tail of the window (s) instead of the config's
+            ``simulation.tail_s``; ``0``: the crossing alone.
         **penalties: ``air_gap_weight``, ``deflection_weight``, ``air_gap_limit``,
             ``deflection_limit``, ``penalty`` (see :func:`ride_objective`).
 
@@ -717,12 +755,15 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
     _check_choice("gradient_mode", gradient_mode, GRADIENT_MODES)
     _check_choice("objective", objective, OBJECTIVES)
     _check_choice("design", design, DESIGNS)
+    _check_choice("metric", metric, OBJECTIVE_METRICS)
     cfg = load_config(None) if config is None else config
+    if tail_s is not None:
+        cfg = cfg.with_overrides(simulation__tail_s=float(tail_s))
     if cfg.data["vehicle"]["type"] != "maglev-car":
         raise ValueError(f"optimisation needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
     if n_cars is not None:
         cfg = cfg.with_overrides(vehicle__n_cars=n_cars)
-    obj = objective_from_config(cfg, objective, realizations, seed, solver, **penalties)
+    obj = objective_from_config(cfg, objective, realizations, seed, solver, metric=metric, **penalties)
     base = obj.car.suspension
     space = SuspensionDesign(names, per_frame=(design == "per-frame"), n_frames=obj.car.n_frames, bounds=bounds)
     lo, hi = space.lower(), space.upper()
@@ -849,7 +890,7 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
         n_evaluations=int(n_ev), grad_cost_ratio=ratio, compile_s=float(compile_s), message=msg,
         terms_initial=_terms(obj, space, x0), terms_final=_terms(obj, space, x_final),
         config=cfg, design_space=space, solver=obj.solver, gradient_mode=mode,
-        total_s=time.perf_counter() - t_start,
+        total_s=time.perf_counter() - t_start, metric=metric, tail_s=cfg.tail_s,
     )
 
 
@@ -875,8 +916,12 @@ def optimization_table_md(result: OptimizationResult, paper: dict | None = TABLE
     if paper:
         head += " paper optimised | paper change (%) |"
         sep += "---:|---:|"
-    lines = [f"Suspension optimisation ({result.method}, {result.objective} objective, {result.design} design): "
-             f"ride index {result.objective_initial:.6g} -> {result.objective_final:.6g} m/s^2 "
+    what = {"ride_index": "ride index", "car_end_peak": "peak car-end acceleration",
+            "car_end_rms": "RMS car-end acceleration"}[result.metric]
+    rough = f" over {result.realizations} profiles" if result.objective == "rough" else ""
+    lines = [f"Suspension optimisation ({result.method}, {result.objective} objective{rough}, {result.design} design; "
+             f"window: {result.window}): "
+             f"{what} {result.objective_initial:.6g} -> {result.objective_final:.6g} m/s^2 "
              f"({100 * (result.objective_final / result.objective_initial - 1):+.2f} %), "
              f"{result.n_iterations} iterations, {result.n_simulations:.0f} simulations, {result.wall_s:.1f} s", "",
              head, sep]

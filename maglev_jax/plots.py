@@ -179,9 +179,10 @@ def plot_optimization_history(result, path, others=()):
         it = [h["iteration"] for h in r.history]
         f = [h["objective"] for h in r.history]
         n = [h["n_simulations"] for h in r.history]
-        label = f"{r.method} ({r.n_iterations} it., {r.n_simulations:.0f} sims, {r.wall_s:.1f} s)"
+        what = f"{r.method}, {r.objective}" + (f" (K = {r.realizations})" if r.objective == "rough" else "")
+        label = f"{what}: {r.n_iterations} it., {r.n_simulations:.0f} sims, {r.wall_s:.1f} s"
         axes[0].plot(it, f, marker="o", ms=3, label=label)
-        axes[1].plot(n, f, marker="o", ms=3, label=r.method)
+        axes[1].plot(n, f, marker="o", ms=3, label=what)
     axes[0].set_xlabel("iteration")
     axes[1].set_xlabel("simulations (gradient evaluations counted at their measured cost)")
     for ax in axes:

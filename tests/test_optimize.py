@@ -382,3 +382,46 @@ def test_cli_optimize_bad_flags_exit_2(flags, needle, capsys, tmp_path):
     err = capsys.readouterr().err
     assert rc == 2
     assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+# -- the measure minimised and its window -------------------------------------------
+
+
+def test_objective_metrics_and_window_are_those_of_the_response():
+    """``metric="car_end_peak"``/``"car_end_rms"`` minimise the car-end acceleration the
+    paper's section 5.4 names (peak, or RMS of the worse end) of the same run, and
+    ``tail_s=0`` runs every value over the crossing alone."""
+    cfg = fast_config()
+    g, car = cfg.build()
+    space = SuspensionDesign()
+    x = jnp.asarray(space.vector(car.suspension))
+    for tail in (0.1, 0.0):
+        r = mj.simulate(g, car, cfg.speed, tail_s=tail, solver=cfg.solver())
+        ends = np.abs(np.asarray(r.car_end_accel)).reshape(r.t.shape[0], -1)
+        want = {"ride_index": float(mj.ride_index(r)), "car_end_peak": float(ends.max()),
+                "car_end_rms": float(np.max(np.asarray(mj.rms(jnp.asarray(ends), r.t))))}
+        c = cfg.with_overrides(simulation__tail_s=tail)
+        for metric, value in want.items():
+            obj = objective_from_config(c, "smooth", metric=metric)
+            assert float(evaluate_design(obj, space, x)) == pytest.approx(value, rel=1e-10), (metric, tail)
+    # the crossing alone is a shorter window: a different ride index
+    assert want["ride_index"] != pytest.approx(float(mj.ride_index(mj.simulate(g, car, cfg.speed, tail_s=0.1,
+                                                                                 solver=cfg.solver()))), rel=1e-3)
+    with pytest.raises(ValueError, match="metric"):
+        objective_from_config(cfg, "smooth", metric="frame_peak")
+
+
+def test_optimize_with_the_car_end_metric_and_no_tail_reports_them(capsys):
+    r = optimize_suspension(fast_config(), metric="car_end_peak", tail_s=0.0, max_iterations=2, solver=FIXED,
+                            measure_cost=False)
+    assert r.metric == "car_end_peak" and r.tail_s == 0.0 and "crossing alone" in r.window
+    assert r.objective_final <= r.objective_initial
+    assert r.terms_initial["car_end_peak"] == pytest.approx(r.objective_initial, rel=1e-12)
+    d = r.to_dict()
+    assert d["metric"] == "car_end_peak" and d["window"] == r.window
+    assert "peak car-end acceleration" in optimization_table_md(r)
+    with pytest.raises(ValueError, match="metric"):
+        optimize_suspension(fast_config(), metric="ride")
+    assert cli.main(["optimize", "--tail-s", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--tail-s" in err[0]
