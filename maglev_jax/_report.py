@@ -3,6 +3,8 @@ this model's values, with a sentence where they differ."""
 
 from __future__ import annotations
 
+from .vehicle import G
+
 __all__ = ["render_report"]
 
 
@@ -45,15 +47,22 @@ def _claims_table(rep):
     else:
         notes.append(f"**Car body.** {r['model']:.4f} g at the centre of gravity against the paper's 0.03 g.")
     r = c["frame_peak_g"]
-    rows.append(("Levitation-frame peak acceleration, 150 m/s (Fig. 13)", "up to 0.7 g", f"{r['model']:.3f} g"))
-    if _agrees(r["model"], 0.7, 0.1):
-        notes.append(f"**Frames.** {r['model']:.3f} g, the paper's 0.7 g.")
-    else:
-        notes.append(f"**Frames.** {r['model']:.3f} g (largest over the four frames; the front frame alone is drawn in "
-                     "Fig. 13) against the paper's 0.7 g. The largest frame accelerations are the steps of the primary "
-                     "damper force when a frame enters or leaves the beam (the slope of the mode shapes jumps there, "
-                     "MODEL.md section 4); how much of a step a sampled history shows depends on where its samples "
-                     "fall, and the paper does not say how its SIMULINK run sampled.")
+    rows.append(("Levitation-frame peak acceleration, 150 m/s (Fig. 13)", "up to 0.7 g",
+                 f"front frame {r['model_front_frame']:.3f} g, all frames {r['model']:.3f} g; with the paper's "
+                 f"partial derivative for the gap rate: front frame {r['partial_derivative_front_frame']:.3f} g, "
+                 f"all frames {r['partial_derivative']:.3f} g"))
+    notes.append(
+        f"**Frames.** Fig. 13 shows the front frame: {r['model_front_frame']:.3f} g here with the total derivative of "
+        f"the gap (MODEL.md section 4, the default), {r['model']:.3f} g for the worst frame. The difference from the "
+        "paper's 0.7 g is the convective term V φ'(x) q of the total derivative: when a frame leaves the beam the "
+        "slope term drops and the primary damper passes a force step c_p V y' to the frame. With the paper's literal "
+        f"partial derivative (`simulation.gap_rate = \"partial\"`) the front frame peaks at "
+        f"{r['partial_derivative_front_frame']:.3f} g and the worst frame at {r['partial_derivative']:.3f} g, the "
+        f"paper's figure; the car body then peaks at {r['partial_derivative_car_body_peak_g']:.4f} g and the ride "
+        f"index changes by {_pct(r['partial_derivative_ride_index_change'], 1)}. The peaks do not depend on the "
+        "sampling: 201, 2001 and 20 001 saved instants give 1.036, 1.045 and 1.046 g with the total derivative "
+        "(tests/test_coupled.py varies both causes). The total derivative stays the default: it is the rate of the "
+        "air gap the magnet sees.")
     if "roughness_effect_150" in c:
         r = c["roughness_effect_150"]
         mc = rep["montecarlo"]
@@ -67,19 +76,26 @@ def _claims_table(rep):
                      f"({_pct(r['deflection_span_1_mean_change'], 1)} on average at midspan 1) but raises the car-body "
                      f"peak acceleration by {_pct(r['car_body_peak_mean_change'])} on average.")
     r = c["car_accel_reduction"]
+    t5 = c["table5"]
     model_opt = r.get("model_optimum_smooth")
+    k_txt = f"mean over the {t5.get('realizations')} rough profiles of the objective"
+    rough_mean = r.get("model_optimum_rough_mean")
     rows.append(("Car-body (end) peak acceleration with optimised suspension (Fig. 21)", "60 % lower",
-                 f"paper's Table 5 values here: {_pct(r['paper_table5_in_model_smooth'])} lower (rough profile 0: "
-                 f"{_pct(r['paper_table5_in_model_rough'])}); this model's optimum: "
+                 f"paper's Table 5 values here: {_pct(r['paper_table5_in_model_smooth'])} lower on the smooth guideway"
+                 + (f", {_pct(r['paper_table5_in_model_rough_mean'])} ({k_txt})"
+                    if "paper_table5_in_model_rough_mean" in r else "")
+                 + "; this model's optimum: "
                  + ("pending (maglev_jax.optimize not installed)" if model_opt is None else
-                    f"{_pct(model_opt)} lower (rough: {_pct(r['model_optimum_rough'])})")))
+                    (f"{_pct(rough_mean)} ({k_txt}), " if rough_mean is not None else "")
+                    + f"{_pct(model_opt)} smooth")))
     d = c["deflection_reduction"]
     dm = d.get("model_optimum_smooth_span_1")
     rows.append(("Peak guideway deflection with optimised suspension (Fig. 22)", "25 % lower",
                  f"paper's Table 5 values here: span 1 {_pct(d['paper_table5_in_model_smooth_span_1'])}, span 2 "
-                 f"{_pct(d['paper_table5_in_model_smooth_span_2'])} lower; this model's optimum: "
+                 f"{_pct(d['paper_table5_in_model_smooth_span_2'])} lower (smooth); this model's optimum: "
                  + ("pending" if dm is None else
-                    f"span 1 {_pct(dm)}, span 2 {_pct(d['model_optimum_smooth_span_2'])} lower")))
+                    (f"{_pct(d['model_optimum_rough_mean'])} ({k_txt}), " if "model_optimum_rough_mean" in d else "")
+                    + f"span 1 {_pct(dm)}, span 2 {_pct(d['model_optimum_smooth_span_2'])} smooth")))
     notes.append(
         "**60 % and 25 %.** The paper's own optimised values (Table 5: all four parameters about 24 % lower), "
         f"re-simulated here on the smooth guideway at 150 m/s, lower the car-end peak acceleration by "
@@ -90,12 +106,18 @@ def _claims_table(rep):
         "suspension than Table 5's. The peak deflection is set mostly by the vehicle's weight, which the suspension "
         "does not change, so it moves by about 1 %. The paper shows its time histories only as plots, so whether "
         "its 60 % and 25 % compare the same peaks cannot be checked.")
-    t5 = c["table5"]
     if t5.get("model_percent_change") is not None:
         pc = t5["model_percent_change"]
+        obj = (f"ride index averaged over {t5['realizations']} rough profiles (common random numbers)"
+               if t5.get("objective") == "rough" else "ride index on the smooth guideway")
+        text = f"{t5['model_method']}, {obj}, window {t5['window']}: " + ", ".join(
+            f"{k} {_fmt_change(pc.get(k))}" for k in ("cp", "cs", "kp", "ks"))
+        if "smooth_objective" in t5:
+            sp = t5["smooth_objective"]["percent_change"]
+            text += "; smooth-guideway objective beside it: " + ", ".join(f"{k} {_fmt_change(sp.get(k))}"
+                                                                          for k in ("cp", "cs", "kp", "ks"))
         rows.append(("Optimised suspension, per-frame change (Table 5)", "c_p −23.8, c_s −25.0, k_p −23.5, k_s −24.1 %",
-                     f"{t5['model_method']}: " + ", ".join(f"{k} {_fmt_change(pc.get(k))}"
-                                                         for k in ("cp", "cs", "kp", "ks"))))
+                     text))
         its = ", ".join(f"{m} {n}" for m, n in t5["model_n_iterations"].items())
         rows.append(("Iterations of the optimisation (Fig. 20)", "16 (pattern search)", its))
         notes.append(_optimum_note(t5, rep))
@@ -108,34 +130,57 @@ def _claims_table(rep):
     return rows, notes
 
 
-def _optimum_note(t5, rep):
+def _bound_positions(params):
     from .presets import TABLE4_BOUNDS, TABLE5_INITIAL
 
     at = []
-    for k, v in t5["model_params_final"].items():
+    for k, v in params.items():
         v = v[0] if isinstance(v, (list, tuple)) else v
         lo, hi = TABLE4_BOUNDS[k]
         if abs(v - lo) <= 1e-3 * lo:
             at.append(f"{k} at its lower bound ({100 * (lo / TABLE5_INITIAL[k] - 1):+.0f} %)")
         elif abs(v - hi) <= 1e-3 * hi:
             at.append(f"{k} at its upper bound ({100 * (hi / TABLE5_INITIAL[k] - 1):+.0f} %)")
-    ini, fin = t5["initial_ride_index_in_model"], t5["model_objective_final"]
-    text = (f"**Table 5.** This model's optimum ({t5['model_method']}) lowers the ride index from {ini:.5f} to "
-            f"{fin:.5f} m/s² ({_pct(fin / ini - 1, 1)}; the paper's Table 5 values give "
-            f"{_pct(t5['paper_values_ride_index_in_model'] / ini - 1, 1)} here).")
+    return at
+
+
+def _optimum_note(t5, rep):
+    rough = t5.get("objective") == "rough"
+    fin = t5["model_objective_final"]
+    if rough:
+        ch = t5["rough_mean_change_vs_initial"]
+        text = (f"**Table 5.** The objective is the ride index of eq. (30) averaged over {t5['realizations']} rough "
+                f"profiles with fixed keys (common random numbers: the same profiles at every design), window "
+                f"{t5['window']}: the guideway the paper's comfort assessment (UTACV, a rough-track criterion) "
+                f"implies. This model's optimum ({t5['model_method']}) changes it by "
+                f"{_pct(ch['model_optimum']['ride_index'], 1)} ({fin:.5f} m/s²); the paper's Table 5 point by "
+                f"{_pct(ch['paper_table5']['ride_index'], 1)} on the same profiles")
+        if "model_optimum_smooth" in ch:
+            text += f" and the smooth-guideway optimum by {_pct(ch['model_optimum_smooth']['ride_index'], 1)}"
+        text += "."
+    else:
+        ini = t5["initial_ride_index_in_model"]
+        text = (f"**Table 5.** This model's optimum ({t5['model_method']}) lowers the smooth-guideway ride index from "
+                f"{ini:.5f} to {fin:.5f} m/s² ({_pct(fin / ini - 1, 1)}; the paper's Table 5 values give "
+                f"{_pct(t5['paper_values_ride_index_in_model'] / ini - 1, 1)} here).")
+    at = _bound_positions(t5["model_params_final"])
     if at:
         text += " It ends on the box of Table 4: " + ", ".join(at) + "."
+    up = [k for k, v in t5["model_percent_change"].items() if (v[0] if isinstance(v, (list, tuple)) else v) > 0]
+    if not up:
+        text += (" As in the paper, all four parameters go down (the paper's optimum: about 24 % lower, just inside "
+                 "the box).")
+    if "smooth_objective" in t5:
+        so = t5["smooth_objective"]
+        up_s = [k for k, v in so["percent_change"].items() if (v[0] if isinstance(v, (list, tuple)) else v) > 0]
+        text += (f" On the smooth guideway the optimum differs ({', '.join(_bound_positions(so['params_final']))}; "
+                 f"ride index {_pct(so['objective_final'] / so['objective_initial'] - 1, 1)})")
+        text += (f": there raising {', '.join(up_s)} lowers eq. (30), which is why the guideway the objective runs "
+                 "on decides the direction." if up_s else ".")
     its = t5.get("model_n_iterations") or {}
     if "pattern" in its:
         text += (f" The pattern search (MATLAB's GPS defaults: mesh, step and function tolerances 1e-6) stops after "
                  f"{its['pattern']} iterations against the paper's 16; the paper does not give its stopping options.")
-    up = [k for k, v in t5["model_percent_change"].items() if (v[0] if isinstance(v, (list, tuple)) else v) > 0]
-    text += " The paper's optimum lowers all four parameters by about 24 %, inside the box"
-    if up:
-        text += (f"; here raising {', '.join(up)} lowers eq. (30) further, so the optima differ there. The paper does "
-                 "not state its objective's window or guideway profile, which decide where the optimum lies.")
-    else:
-        text += "."
     return text
 
 
@@ -172,8 +217,10 @@ def render_report(rep: dict) -> str:
     if mode == "quick":
         lines += ["`--quick` changes only the sizes of the studies: the speed sweep runs 7 speeds (Table 3's five, "
                   "80 and 150 m/s) instead of 26 (25–150 m/s every 5 m/s), the Monte Carlo study 8 rough profiles at "
-                  "150 m/s instead of 100 at each of 50, 100 and 150 m/s, and Fig. 15 averages 4 profiles instead of 8."
-                  " Modes, solver, the smooth and rough runs and the optimisation are those of the full run.", ""]
+                  "150 m/s instead of 100 at each of 50, 100 and 150 m/s, Fig. 15 averages 4 profiles instead of 8, "
+                  "and the optimisation runs by exact gradients only (the full run adds the pattern search on the "
+                  "same objective). Modes, solver, the smooth and rough runs and the objective are those of the "
+                  "full run.", ""]
     rows, notes = _claims_table(rep)
     lines += ["## The paper's claims beside this model", "", "| claim | paper | this model |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
@@ -234,10 +281,16 @@ def render_report(rep: dict) -> str:
               f"estimate over the band lies at a median {ro['psd_ratio_median']:.3f} × the target (RMS log-ratio "
               f"{ro['psd_log_ratio_rms']:.2f}).", "",
               f"Monte Carlo (`maglev-jax montecarlo --speeds {','.join(f'{v:g}' for v in mc['speeds_m_s'])} "
-              f"--realizations {mc['n_realizations']} --chunk-size {mc['chunk_size']}`), {mc['wall_s']:.1f} s:", "",
+              f"--realizations {mc['n_realizations']} --chunk-size {mc['chunk_size']}`), {mc['wall_s']:.1f} s. "
+              f"Each profile is a sample of the Gaussian process of the PSD (`roughness.amplitudes = "
+              f"\"{mc.get('amplitudes', 'gaussian')}\"`: random Rayleigh amplitudes and phases per frequency bin, "
+              "MODEL.md section 5), so the scatter over realizations is the process's; fixed amplitudes (random "
+              "phases only) understate it. Mean ± standard deviation, and the 95th percentile; every value over the "
+              "window of the crossing plus the 0.5 s tail:", "",
               "| speed (m/s) | max deflection span 1 (mm) | span 2 (mm) | car-body peak (g) | car-body RMS (m/s²) | "
               "ride index (m/s²) | failed |", "|---|---|---|---|---|---|---|"]
-    f = lambda st, sc=1.0, d=4: "–" if st is None else f"{sc * st['mean']:.{d}g} ± {sc * st['std']:.{d}g}"  # noqa: E731
+    f = lambda st, sc=1.0, d=4: "–" if st is None else (  # noqa: E731
+        f"{sc * st['mean']:.{d}g} ± {sc * st['std']:.{d}g} (p95 {sc * st['p95']:.{d}g})")
     for e in mc["per_speed"]:
         lines.append(f"| {e['speed_m_s']:g} | {f(e['max_deflection_m']['span_1'], 1e3)} | "
                      f"{f(e['max_deflection_m']['span_2'], 1e3)} | {f(e['car_body_accel_peak_g'])} | "
@@ -245,23 +298,65 @@ def render_report(rep: dict) -> str:
     lines.append("")
 
     su = rep["suspension"]
-    lines += ["## Suspension: initial, the paper's Table 5 and this model's optimum at 150 m/s", "",
-              "| suspension | ride index smooth (m/s²) | car-end peak smooth (g) | max deflection span 1 smooth (mm) | "
-              "car-end peak rough (g) | ISO 2631 a_w rough (m/s²) | Sperling Wz rough |",
-              "|---|---|---|---|---|---|---|"]
-    for name, d in su.items():
-        lines.append(f"| {name} | {d['smooth']['ride_index']:.5f} | {d['smooth']['car_end_accel_peak_g']:.4f} | "
-                     f"{1e3 * d['smooth']['max_deflection_m']['span_1']:.3f} | "
-                     f"{d['rough']['car_end_accel_peak_g']:.4f} | {d['comfort_rough']['iso2631_wk_rms_m_s2']:.4f} | "
-                     f"{d['comfort_rough']['sperling_wz']:.3f} |")
     opt = rep["optimisation"]
+    has_mean = all("rough_mean" in d for d in su.values())
+    k = opt.get("realizations")
+    lines += ["## Suspension: initial, the paper's Table 5 and this model's optima at 150 m/s", "",
+              "Windows: every ride index and RMS value runs over the crossing plus the 0.5 s free-vibration tail "
+              "(MODEL.md section 6) unless the column says \"crossing only\" (`tail_s = 0`); peaks over the same "
+              "window. \"rough, mean of K\" is the mean over the optimisation's K = "
+              f"{k} rough profiles (common random numbers); \"rough 0\" is realization 0 alone, the profile "
+              "`maglev-jax simulate` uses.", ""]
+    head = ("| suspension | ride index smooth (m/s²) | ride index smooth, crossing only (m/s²) | "
+            "car-end peak smooth (g) | max deflection span 1 smooth (mm) |")
+    sep = "|---|---|---|---|---|"
+    if has_mean:
+        head += " ride index rough, mean of K (m/s²) | car-end peak rough, mean of K (g) |"
+        sep += "---|---|"
+    head += " car-end peak rough 0 (g) | ISO 2631 a_w rough 0 (m/s²) | Sperling Wz rough 0 |"
+    sep += "---|---|---|"
+    lines += [head, sep]
+    for name, d in su.items():
+        row = (f"| {name} | {d['smooth']['ride_index']:.5f} | {d['smooth_crossing_only']['ride_index']:.5f} | "
+               f"{d['smooth']['car_end_accel_peak_g']:.4f} | {1e3 * d['smooth']['max_deflection_m']['span_1']:.3f} |")
+        if has_mean:
+            row += f" {d['rough_mean']['ride_index']:.5f} | {d['rough_mean']['car_end_peak'] / G:.4f} |"
+        row += (f" {d['rough']['car_end_accel_peak_g']:.4f} | {d['comfort_rough']['iso2631_wk_rms_m_s2']:.4f} | "
+                f"{d['comfort_rough']['sperling_wz']:.3f} |")
+        lines.append(row)
     lines.append("")
+    if has_mean:
+        lines += ["Change against the initial suspension of each candidate objective (the window of each column "
+                  f"stated; rough columns: mean over the same K = {k} profiles). Which candidate is lowest depends "
+                  "on the guideway and the window the objective runs over:", "",
+                  "| suspension | ride index, smooth, with tail | ride index, smooth, crossing only | ride index, "
+                  "rough, with tail | ride index, rough, crossing only | car-end peak, rough, with tail | "
+                  "car-end RMS, rough, with tail |", "|---|---|---|---|---|---|---|"]
+        for name, d in su.items():
+            if name == "initial":
+                continue
+            ch = d["change_vs_initial"]
+            lines.append(f"| {name} | {_pct(ch['smooth_ride_index'], 1)} | "
+                         f"{_pct(ch['smooth_crossing_only_ride_index'], 1)} | {_pct(ch['rough_mean_ride_index'], 1)} | "
+                         f"{_pct(ch['rough_mean_crossing_only_ride_index'], 1)} | "
+                         f"{_pct(ch['rough_mean_car_end_peak'], 1)} | {_pct(ch['rough_mean_car_end_rms'], 1)} |")
+        cols = {"ride index, smooth, with tail": "smooth_ride_index",
+                "ride index, smooth, crossing only": "smooth_crossing_only_ride_index",
+                "ride index, rough, with tail": "rough_mean_ride_index",
+                "ride index, rough, crossing only": "rough_mean_crossing_only_ride_index",
+                "car-end peak, rough": "rough_mean_car_end_peak", "car-end RMS, rough": "rough_mean_car_end_rms"}
+        best = [f"{c}: {min(su, key=lambda n: su[n]['change_vs_initial'][key])}" for c, key in cols.items()]
+        lines += ["", "Lowest in each column: " + "; ".join(best) + ".", ""]
     if opt.get("status") == "ok":
-        for m, d in opt["methods"].items():
-            lines.append(f"- This model's optimisation, `maglev-jax optimize --method {m} --objective "
-                         f"{opt['objective']}`: ride index {d['objective_initial']:.5f} → {d['objective_final']:.5f}"
-                         f" m/s² in {d['n_iterations']} iterations, {d['n_simulations']:.0f} simulations, "
-                         f"{d['wall_s']:.1f} s.")
+        runs = [(m, d, opt["objective"], k) for m, d in opt["methods"].items()]
+        if "smooth" in opt:
+            runs.append(("gradient", opt["smooth"], "smooth", 1))
+        for m, d, o, kk in runs:
+            extra = f" --realizations {kk}" if o == "rough" else ""
+            lines.append(f"- This model's optimisation, `maglev-jax optimize --method {m} --objective {o}{extra}`: "
+                         f"ride index {d['objective_initial']:.5f} → {d['objective_final']:.5f} m/s² "
+                         f"({d.get('window', '')}) in {d['n_iterations']} iterations, {d['n_simulations']:.0f} "
+                         f"simulations, {d['wall_s']:.1f} s.")
     else:
         lines.append(f"This model's optimisation: {opt.get('status')}. Fig. 20 and the 'model_optimum' rows need it.")
     lines += ["", "The comfort PSDs (Figs. 23–24) are drawn without the paper's UTACV limit curve: no citable source "
@@ -270,11 +365,9 @@ def render_report(rep: dict) -> str:
               "|H(ω)|² S(ω/V)/V; below 10 Hz the two-span run lies above the rigid-track curve, the part of the "
               "excitation that comes from the guideway's deflection.", ""]
 
-    lines += ["The rough runs keep the CLI's default of 2001 saved instants, which the resolution check flags "
-              "(`ResolutionWarning`): the profile's shortest sampled waves pass at up to about 1.5 kHz at 150 m/s, "
-              "above the 1 kHz Nyquist frequency of the saved histories. The car body, behind two suspension stages, "
-              "carries almost nothing there; frame accelerations on rough track can alias. Set "
-              "`simulation.n_save` in a parameter file to sample finer.", ""]
+    lines += ["Sampling: the saved instants follow from the roughness band (`simulation.n_save` left out of a "
+              "parameter file: 2001, raised to two per shortest wavelength over the window at the run's speed), so "
+              "every run of this report passes the resolution check (`maglev_jax.resolution`) without a warning.", ""]
     lines += ["## Figures", ""]
     lines += [f"- `{name}`: {cap}" for name, cap in rep["figures"].items()]
     for name, why in rep.get("figures_missing", {}).items():

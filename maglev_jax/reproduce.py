@@ -72,11 +72,14 @@ FIGURES = {
     "fig19": ("fig19_daf_vs_speed.png",
               "Fig. 19: DAF of the midspan-1 deflection against speed, with the paper's Table 3 and the guideline"),
     "fig20": ("fig20_optimization_history.png",
-              "Fig. 20: objective (ride index, eq. 30) at each iteration of this model's optimisation"),
+              "Fig. 20: objective (ride index, eq. 30; mean over the rough profiles, and the smooth objective beside "
+              "it) at each iteration of this model's optimisation"),
     "fig21": ("fig21_car_end_accel_optimized.png",
-              "Fig. 21: car-body front-end vertical acceleration, initial against optimised suspension, 150 m/s"),
+              "Fig. 21: car-body front-end vertical acceleration, initial against optimised suspensions, 150 m/s, "
+              "rough guideway (realization 0; the optimisation's guideway)"),
     "fig22": ("fig22_deflection_optimized.png",
-              "Fig. 22: guideway deflection at both midspans, initial against optimised suspension, 150 m/s"),
+              "Fig. 22: guideway deflection at both midspans, initial against optimised suspensions, 150 m/s, "
+              "rough guideway (realization 0)"),
     "fig23": ("fig23_accel_psd_initial.png",
               "Fig. 23: PSD of the car-body vertical acceleration, initial (Table 5) suspension, rough guideway"),
     "fig24": ("fig24_accel_psd_optimized.png",
@@ -107,7 +110,11 @@ class ReproduceSettings:
         opt_methods: optimisation methods run (``"pattern"``: the paper's pattern
             search; ``"gradient"``: exact gradients through the solver).
         opt_objective, opt_realizations, opt_max_iterations: passed to
-            ``optimize_suspension``.
+            ``optimize_suspension``. The default objective is the ride index averaged
+            over ``opt_realizations`` rough profiles (common random numbers), the
+            guideway the paper's comfort assessment implies.
+        opt_smooth_beside: also optimise the smooth-guideway objective (exact
+            gradients) and show its optimum beside the rough one.
     """
 
     n_modes: int = 10
@@ -120,9 +127,10 @@ class ReproduceSettings:
     psd_length: float = 1000.0
     optimise: bool = True
     opt_methods: tuple = ("pattern", "gradient")
-    opt_objective: str = "smooth"
-    opt_realizations: int = 4
+    opt_objective: str = "rough"
+    opt_realizations: int = 8
     opt_max_iterations: int | None = None
+    opt_smooth_beside: bool = True
 
 
 FULL = ReproduceSettings()
@@ -133,8 +141,8 @@ QUICK = ReproduceSettings(sweep_speeds=(25.0, 50.0, 80.0, 100.0, 125.0, 140.0, 1
                           mc_realizations=8, mc_chunk=8, psd_realizations=4, opt_methods=("gradient",))
 """``--quick``: 7 sweep speeds (Table 3's five, 80 and 150 m/s), 8 rough
 realizations at 150 m/s only, 4 profiles behind Fig. 15, and the optimisation by
-exact gradients only (the full run adds the paper's pattern search, which ends at
-the same optimum with many more simulations); the same 10 modes and solver."""
+exact gradients only (the full run adds the paper's pattern search on the same
+objective); the same 10 modes, solver and 8 rough profiles in the objective."""
 
 TABLE3_SPEEDS = (25.0, 50.0, 100.0, 125.0, 140.0)
 SWEEP_CHUNK = 8  # speeds per vmapped call, the default of ``maglev-jax sweep --chunk-size``
@@ -256,17 +264,21 @@ def _body_accel_psd_jit(vehicle, psd, omega, speed):
 def run_optimisation(settings: ReproduceSettings, log=None):
     """This model's suspension optimisation (MODEL.md section 7) through
     :func:`maglev_jax.optimize.optimize_suspension`, as ``maglev-jax optimize
-    --method M --objective O``, for each method of ``settings.opt_methods``.
+    --method M --objective O --realizations K``, for each method of
+    ``settings.opt_methods``, and (``settings.opt_smooth_beside``) the smooth-guideway
+    objective by exact gradients beside it.
 
     Arguments:
         settings: methods, objective, realizations, iteration cap, modes.
         log: optional callable for a progress line.
 
     Returns:
-        ``(results, info)``: the optimisation results by method (empty where the
-        optimisation module is not installed) and a JSON-ready dict: per method its
-        ``to_dict()`` plus the history's objective values, ``best`` (the method with
-        the lowest final objective), or a ``status`` line.
+        ``(results, info)``: the optimisation results by method, plus ``"smooth"``
+        for the smooth objective beside a rough one (empty where the optimisation
+        module is not installed), and a JSON-ready dict: per method its ``to_dict()``
+        plus the history's objective values, ``best`` (the method with the lowest
+        final objective), ``smooth`` (the smooth objective's run), the objective,
+        ``realizations``, ``window``, or a ``status`` line.
     """
     try:
         from .optimize import optimize_suspension
@@ -275,19 +287,58 @@ def run_optimisation(settings: ReproduceSettings, log=None):
     if not settings.optimise or not settings.opt_methods:
         return {}, {"status": "not run (settings.optimise = False)"}
     cfg = load_config(None).with_overrides(guideway__n_modes=settings.n_modes)
-    results, info = {}, {"status": "ok", "objective": settings.opt_objective, "methods": {}}
-    for method in settings.opt_methods:
-        res = optimize_suspension(cfg, method=method, objective=settings.opt_objective,
-                                  realizations=settings.opt_realizations, seed=0,
-                                  max_iterations=settings.opt_max_iterations)
+    rough = settings.opt_objective == "rough"
+    results = {}
+    info = {"status": "ok", "objective": settings.opt_objective,
+            "realizations": settings.opt_realizations if rough else 1, "seed": int(cfg.data["roughness"]["seed"]),
+            "tail_s": cfg.tail_s, "methods": {}}
+
+    def one(method, objective):
+        res = optimize_suspension(cfg, method=method, objective=objective, realizations=settings.opt_realizations,
+                                  seed=0, max_iterations=settings.opt_max_iterations)
         d = json.loads(json.dumps(res.to_dict(), default=_json_default))
         d["history_objective"] = [float(h["objective"]) for h in res.history]
-        results[method], info["methods"][method] = res, d
         if log:
-            log(f"optimisation ({method}): ride index {d['objective_initial']:.5g} -> {d['objective_final']:.5g} "
-                f"m/s^2 in {d['n_iterations']} iterations, {d['n_simulations']:.0f} simulations, {d['wall_s']:.1f} s")
+            what = f"mean over {res.realizations} rough profiles" if objective == "rough" else "smooth guideway"
+            log(f"optimisation ({method}, {what}): ride index {d['objective_initial']:.5g} -> "
+                f"{d['objective_final']:.5g} m/s^2 in {d['n_iterations']} iterations, {d['n_simulations']:.0f} "
+                f"simulations, {d['wall_s']:.1f} s")
+        return res, d
+
+    for method in settings.opt_methods:
+        results[method], info["methods"][method] = one(method, settings.opt_objective)
     info["best"] = min(info["methods"], key=lambda m: info["methods"][m]["objective_final"])
+    info["window"] = results[info["best"]].window
+    if settings.opt_smooth_beside and rough:
+        results["smooth"], info["smooth"] = one("gradient", "smooth")
     return results, info
+
+
+def _rough_terms(settings: ReproduceSettings, cases: dict) -> dict:
+    """The rough objective's terms (means over the ``K`` profiles of the optimisation:
+    ride index, peak and RMS car-end acceleration, peak air gap, peak deflection) of
+    each suspension of ``cases`` (name → parameter values), over the window with the
+    configuration's tail (``"tail"``) and over the crossing alone (``"crossing_only"``,
+    the same profiles)."""
+    from .optimize import SuspensionDesign, design_terms, rough_objective
+
+    cfg = load_config(None).with_overrides(guideway__n_modes=settings.n_modes)
+    obj = rough_objective(cfg, settings.opt_realizations, seed=int(cfg.data["roughness"]["seed"]))
+    paper, frames = (SuspensionDesign(per_frame=pf, n_frames=obj.car.n_frames) for pf in (False, True))
+    out = {}
+    for name, values in cases.items():
+        uniform = all(np.ndim(v) == 0 for v in values.values())  # the optimiser's own compiled design space
+        space = paper if uniform else frames
+        x = np.concatenate([np.broadcast_to(np.asarray(values[k], float), (space.width,)) for k in space.names])
+        out[name] = {}
+        for window, o in (("tail", obj), ("crossing_only", eqx.tree_at(lambda o: o.tail_s, obj, jnp.asarray(0.0)))):
+            t = design_terms(o, space, jnp.asarray(x))
+            if not bool(t["success"]):
+                from .solve import SolverError
+
+                raise SolverError(f"the solver did not finish a rough run of the {name} suspension")
+            out[name][window] = {k: float(v) for k, v in t.items() if k not in ("success", "objective")}
+    return out
 
 
 # ---------------------------------------------------------------------------
@@ -346,6 +397,19 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         smooth["2"][f"{V:g}"], resp2[V] = summ, r
     rep["smooth"] = smooth
     span = float(base.data["guideway"]["span_length"])
+    # the frames with the paper's literal gap rate (partial derivative, no V φ' q term) beside the default
+    r_part, summ_part, _ = runner.run(runner.cfg(guideway__n_spans=2, simulation__speed=150.0,
+                                                 simulation__gap_rate="partial"))
+    frames = {}
+    for name, r in (("total", resp2.get(150.0)), ("partial", r_part)):
+        if r is None:
+            continue
+        fa = np.max(np.abs(_np(r.frame_accel)), axis=0) / G
+        frames[name] = {"front_frame_peak_g": float(fa[0]), "frame_peaks_g": [float(v) for v in fa],
+                        "frame_accel_peak_g": float(fa.max())}
+    frames["partial"].update(car_body_accel_peak_g=summ_part["car_body_accel_peak_g"],
+                             ride_index=summ_part["ride_index"])
+    rep["frames_150"] = frames
 
     def speed_series(get, scale=1.0):
         return [{"t": _np(resp2[V].t), "y": scale * _np(get(resp2[V])), "label": f"V = {V:g} m/s"}
@@ -373,8 +437,14 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     series = speed_series(lambda r: r.frame_accel[:, 0], 1 / G)
     for sr, V in zip(series, s.smooth_speeds):
         sr["label"] += f" (peak {float(np.max(np.abs(_np(resp2[V].frame_accel[:, 0])))) / G:.3f} g)"
+    series.append({"t": _np(r_part.t), "y": _np(r_part.frame_accel[:, 0]) / G, "style": {"color": "k", "ls": "--",
+                                                                                        "lw": 0.9},
+                   "label": f"V = 150 m/s, paper's partial derivative for the gap rate (peak "
+                            f"{frames['partial']['front_frame_peak_g']:.3f} g)"})
     written["fig13"] = plot_time_histories(series, fig["fig13"], title="Vertical acceleration of the first (front) "
-                                           "levitation frame (two spans, smooth)", ylabel="acceleration (g, down +)")
+                                           "levitation frame (two spans, smooth)", ylabel="acceleration (g, down +)",
+                                           note="solid: total derivative (default); dashed: simulation.gap_rate = "
+                                                "\"partial\"")
 
     # 2 -- speed sweep: Figs. 10, 19, Table 3 -----------------------------------------------------
     log.step(f"speed sweep, {len(s.sweep_speeds)} speeds x 1 and 2 spans (maglev-jax sweep)", "sweep")
@@ -382,7 +452,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     for n in (1, 2):
         c = runner.cfg(guideway__n_spans=n)
         g, v = c.build()
-        r = speed_sweep(g, v, list(s.sweep_speeds), tail_s=c.tail_s, solver=c.solver(), chunk_size=SWEEP_CHUNK)
+        r = speed_sweep(g, v, list(s.sweep_speeds), tail_s=c.tail_s, solver=c.solver(max(s.sweep_speeds)),
+                        chunk_size=SWEEP_CHUNK)
         if not r["success"].all():
             from .solve import SolverError
 
@@ -479,7 +550,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     gmc, vmc = mc_cfg.build()
     mc_gen = mc_cfg.profile_generator(max(s.mc_speeds))
     mc = run_study(gmc, vmc, list(s.mc_speeds), s.mc_realizations, mc_gen, seed=mc_cfg.data["roughness"]["seed"],
-                   tail_s=mc_cfg.tail_s, probes=None, solver=mc_cfg.solver(), chunk_size=s.mc_chunk,
+                   tail_s=mc_cfg.tail_s, probes=None, solver=mc_cfg.solver(max(s.mc_speeds)), chunk_size=s.mc_chunk,
                    progress=progress)
     mc_names = probe_names(gmc.n_spans, True)
     per_speed = []
@@ -489,6 +560,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         per_speed.append(e)
     rep["montecarlo"] = {"speeds_m_s": [float(v) for v in s.mc_speeds], "n_realizations": s.mc_realizations,
                          "chunk_size": s.mc_chunk, "seed": int(mc_cfg.data["roughness"]["seed"]),
+                         "amplitudes": mc_cfg.data["roughness"]["amplitudes"],
                          "wall_s": mc.wall_s, "per_speed": per_speed}
     log.info(f"Monte Carlo: {mc.wall_s:.1f} s")
 
@@ -499,23 +571,35 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     if opt_runs:
         from .plots import plot_optimization_history
 
-        first, *others = opt_runs.values()
-        written["fig20"] = plot_optimization_history(first, fig["fig20"], others=others) or fig["fig20"]
+        main_runs = [opt_runs[m] for m in s.opt_methods]
+        others = main_runs[1:] + ([opt_runs["smooth"]] if "smooth" in opt_runs else [])
+        written["fig20"] = plot_optimization_history(main_runs[0], fig["fig20"], others=others) or fig["fig20"]
 
     log.step("suspension: initial, paper's Table 5 and optimised values re-simulated at 150 m/s, comfort PSDs",
              "suspension")
     cases = {"initial": TABLE5_INITIAL, "paper_table5": TABLE5_OPTIMIZED}
+
+    def params_of(d):
+        return {k: (float(v[0]) if np.ndim(v) and np.all(np.asarray(v) == v[0]) else list(v))
+                for k, v in d["params_final"].items()}
+
     if opt_runs:
-        cases["model_optimum"] = {k: (float(v[0]) if np.ndim(v) and np.all(np.asarray(v) == v[0]) else list(v))
-                                  for k, v in opt_info["methods"][opt_info["best"]]["params_final"].items()}
+        cases["model_optimum"] = params_of(opt_info["methods"][opt_info["best"]])
+        if "smooth" in opt_info:
+            cases["model_optimum_smooth"] = params_of(opt_info["smooth"])
     susp = {}
     for name, values in cases.items():
         c = runner.cfg(guideway__n_spans=2, simulation__speed=150.0, **_suspension_overrides(values))
         r_s, sm, _ = runner.run(c)
         r_r, rg, _ = runner.run(c.with_overrides(roughness__model="power-law"), rough=True)
+        _, sm0, _ = runner.run(c.with_overrides(simulation__tail_s=0.0))
         susp[name] = {"params": {k: (list(map(float, v)) if np.ndim(v) else float(v)) for k, v in values.items()},
                       "smooth": sm, "rough": rg, "comfort_rough": _comfort_numbers(r_r),
+                      "smooth_crossing_only": {k: sm0[k] for k in ("ride_index", "car_end_accel_peak_g")},
                       "_resp": (r_s, r_r, c.vehicle())}
+    if opt_runs and opt_info["objective"] == "rough":
+        for name, t in _rough_terms(s, cases).items():
+            susp[name]["rough_mean"], susp[name]["rough_mean_crossing_only"] = t["tail"], t["crossing_only"]
     ini = susp["initial"]
     for d in susp.values():
         d["change_vs_initial"] = {
@@ -526,26 +610,39 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
             for k in ("span_1", "span_2"):
                 d["change_vs_initial"][f"{which}_max_deflection_{k}"] = _rel(d[which]["max_deflection_m"][k],
                                                                            ini[which]["max_deflection_m"][k])
+        d["change_vs_initial"]["smooth_crossing_only_ride_index"] = _rel(
+            d["smooth_crossing_only"]["ride_index"], ini["smooth_crossing_only"]["ride_index"])
+        if "rough_mean" in d:
+            for key in ("ride_index", "car_end_peak", "car_end_rms", "max_deflection"):
+                d["change_vs_initial"][f"rough_mean_{key}"] = _rel(d["rough_mean"][key], ini["rough_mean"][key])
+                d["change_vs_initial"][f"rough_mean_crossing_only_{key}"] = _rel(
+                    d["rough_mean_crossing_only"][key], ini["rough_mean_crossing_only"][key])
+    k_txt = f"{opt_info.get('realizations')} rough profiles" if opt_info.get("objective") == "rough" else "smooth"
     labels = {"initial": "initial (Table 5 initial values)", "paper_table5": "paper's optimised values (Table 5)",
-              "model_optimum": f"this model's optimum ({opt_info.get('best')})"}
-    styles = {"initial": {"color": "k", "lw": 1.2}, "paper_table5": {"color": "C1"}, "model_optimum": {"color": "C2"}}
+              "model_optimum": f"this model's optimum ({opt_info.get('best')}, {k_txt})",
+              "model_optimum_smooth": "this model's smooth-guideway optimum (gradient)"}
+    styles = {"initial": {"color": "k", "lw": 1.2}, "paper_table5": {"color": "C1"}, "model_optimum": {"color": "C2"},
+              "model_optimum_smooth": {"color": "C4", "ls": ":"}}
+    fig_case = "rough" if opt_info.get("objective") == "rough" else "smooth"
+    idx = 1 if fig_case == "rough" else 0
+    where = "rough two-span guideway (realization 0)" if fig_case == "rough" else "smooth two-span guideway"
     series = []
     for name, d in susp.items():
-        r_s = d["_resp"][0]
-        series.append({"t": _np(r_s.t), "y": _np(r_s.car_end_accel[:, 0, 0]) / G, "style": styles[name],
-                       "label": f"{labels[name]}: peak (either end) {d['smooth']['car_end_accel_peak_g']:.4f} g"})
+        r_ = d["_resp"][idx]
+        series.append({"t": _np(r_.t), "y": _np(r_.car_end_accel[:, 0, 0]) / G, "style": styles[name],
+                       "label": f"{labels[name]}: peak (either end) {d[fig_case]['car_end_accel_peak_g']:.4f} g"})
     written["fig21"] = plot_time_histories(series, fig["fig21"], title="Car-body front-end vertical acceleration, "
-                                           "150 m/s, smooth two-span guideway", ylabel="acceleration (g, down +)")
+                                           f"150 m/s, {where}", ylabel="acceleration (g, down +)")
     series = []
     for name, d in susp.items():
-        r_s = d["_resp"][0]
+        r_ = d["_resp"][idx]
         for k, ls in ((0, "-"), (1, "--")):
-            series.append({"t": _np(r_s.t), "y": 1e3 * _np(r_s.deflection[:, k]),
+            series.append({"t": _np(r_.t), "y": 1e3 * _np(r_.deflection[:, k]),
                            "style": {**styles[name], "ls": ls},
                            "label": f"{labels[name]}, {k + 0.5:g}L: max "
-                                    f"{1e3 * d['smooth']['max_deflection_m'][f'span_{k + 1}']:.3f} mm"})
+                                    f"{1e3 * d[fig_case]['max_deflection_m'][f'span_{k + 1}']:.3f} mm"})
     written["fig22"] = plot_time_histories(series, fig["fig22"], title="Guideway deflection at 0.5L (solid) and 1.5L "
-                                           "(dashed), 150 m/s, smooth", ylabel="deflection (mm, down +)")
+                                           f"(dashed), 150 m/s, {where}", ylabel="deflection (mm, down +)")
     f_st = np.geomspace(0.5, 100.0, 600)
     note = "UTACV limit curve not drawn:\nno citable source for its numbers"
     welch_ini = _accel_psd(ini["_resp"][1])
@@ -588,7 +685,13 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         "model_span_1": -_rel(smooth150["max_deflection_m"]["span_1"], sm1["150"]["max_deflection_m"]["span_1"]),
         "model_span_2": -_rel(smooth150["max_deflection_m"]["span_2"], sm1["150"]["max_deflection_m"]["span_1"])}
     claims["car_body_peak_g"] = {"paper": PAPER["car_body_peak_g"], "model": smooth150["car_body_accel_peak_g"]}
-    claims["frame_peak_g"] = {"paper": PAPER["frame_peak_g"], "model": smooth150["frame_accel_peak_g"]}
+    claims["frame_peak_g"] = {"paper": PAPER["frame_peak_g"], "model": smooth150["frame_accel_peak_g"],
+                              "model_front_frame": frames["total"]["front_frame_peak_g"],
+                              "partial_derivative": frames["partial"]["frame_accel_peak_g"],
+                              "partial_derivative_front_frame": frames["partial"]["front_frame_peak_g"],
+                              "partial_derivative_car_body_peak_g": frames["partial"]["car_body_accel_peak_g"],
+                              "partial_derivative_ride_index_change": _rel(frames["partial"]["ride_index"],
+                                                                           smooth150["ride_index"])}
     claims["table3"] = table3
     mc150 = next((e for e in per_speed if e["speed_m_s"] == 150.0), None)
     if mc150 is not None:
@@ -609,7 +712,15 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     claims["table5"] = {"paper_percent_change": {k: 100 * _rel(TABLE5_OPTIMIZED[k], TABLE5_INITIAL[k])
                                                  for k in ("cp", "cs", "kp", "ks")},
                         "paper_values_ride_index_in_model": susp["paper_table5"]["smooth"]["ride_index"],
-                        "initial_ride_index_in_model": ini["smooth"]["ride_index"]}
+                        "initial_ride_index_in_model": ini["smooth"]["ride_index"],
+                        "window": f"the crossing plus a {base.tail_s:g} s free-vibration tail",
+                        "objective": opt_info.get("objective"), "realizations": opt_info.get("realizations")}
+    if "rough_mean" in ini:
+        claims["table5"]["rough_mean_change_vs_initial"] = {
+            name: {k: d["change_vs_initial"][f"rough_mean_{k}"] for k in ("ride_index", "car_end_peak",
+                                                                           "max_deflection")}
+            for name, d in susp.items()}
+        claims["car_accel_reduction"]["paper_table5_in_model_rough_mean"] = -t5["rough_mean_car_end_peak"]
     if "model_optimum" in susp:
         mo = susp["model_optimum"]["change_vs_initial"]
         claims["car_accel_reduction"]["model_optimum_smooth"] = -mo["smooth_car_end_accel_peak_g"]
@@ -624,6 +735,15 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
         claims["table5"]["model_n_iterations"] = {m: d["n_iterations"] for m, d in opt_info["methods"].items()}
         claims["table5"]["model_objective_final"] = best.get("objective_final")
         claims["table5"]["model_optimum_ride_index_resimulated"] = susp["model_optimum"]["smooth"]["ride_index"]
+        if "rough_mean" in susp["model_optimum"]:
+            claims["car_accel_reduction"]["model_optimum_rough_mean"] = -mo["rough_mean_car_end_peak"]
+            claims["deflection_reduction"]["model_optimum_rough_mean"] = -mo["rough_mean_max_deflection"]
+        if "smooth" in opt_info:
+            sm_opt = opt_info["smooth"]
+            claims["table5"]["smooth_objective"] = {
+                "method": "gradient", "percent_change": sm_opt["percent_change"],
+                "params_final": sm_opt["params_final"], "objective_initial": sm_opt["objective_initial"],
+                "objective_final": sm_opt["objective_final"], "n_iterations": sm_opt["n_iterations"]}
     rep["claims"] = claims
     rep["figures"] = {FIGURES[k][0]: FIGURES[k][1] for k in FIGURES if k in written}
     rep["figures_missing"] = {FIGURES[k][0]: f"optimisation {opt_info['status']}" for k in FIGURES

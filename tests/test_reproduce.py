@@ -4,18 +4,20 @@ written, and the report's numbers are those the individual CLI commands give."""
 import contextlib
 import io
 import json
+import warnings
 
 import numpy as np
 import pytest
 
 from maglev_jax.cli import main
+from maglev_jax.resolution import ResolutionWarning
 from maglev_jax.reproduce import FIGURES, QUICK, ReproduceSettings, reproduce
 
 # a reduced study: 4 modes, few speeds and realizations (the numbers are compared
 # with CLI runs of the same reduced case, not with the paper)
 SMALL = ReproduceSettings(n_modes=4, smooth_speeds=(50.0, 150.0), sweep_speeds=(50.0, 100.0, 150.0),
                           mc_speeds=(150.0,), mc_realizations=2, mc_chunk=2, psd_realizations=2, psd_length=200.0,
-                          optimise=False)
+                          opt_methods=("gradient",), opt_realizations=2, opt_max_iterations=2)
 PARAMS = "[guideway]\nn_modes = 4\n"
 
 
@@ -29,14 +31,50 @@ def _cli_json(*argv):
 @pytest.fixture(scope="module")
 def study(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
-    rep = reproduce(out, settings=SMALL, progress=False)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        rep = reproduce(out, settings=SMALL, progress=False)
     params = out / "params.toml"
     params.write_text(PARAMS)
-    return out, rep, params
+    return out, rep, params, caught
+
+
+def test_the_study_runs_without_resolution_warnings(study):
+    """The defaults (saved instants from the roughness band) pass the project's own
+    resolution checks in every run of the reproduction, smooth and rough."""
+    caught = study[3]
+    assert not [w for w in caught if issubclass(w.category, ResolutionWarning)], [str(w.message) for w in caught]
+
+
+def test_frames_with_both_gap_rates_are_reported(study):
+    _, rep, _, _ = study
+    f = rep["claims"]["frame_peak_g"]
+    assert f["model"] == pytest.approx(rep["smooth"]["2"]["150"]["frame_accel_peak_g"], rel=1e-12)
+    assert f["partial_derivative"] < f["model"] and f["partial_derivative_front_frame"] <= f["partial_derivative"]
+    md = (study[0] / "report.md").read_text()
+    assert f"front frame {f['partial_derivative_front_frame']:.3f} g" in md and "gap_rate" in md
+
+
+def test_table5_uses_the_rough_objective_with_the_smooth_one_beside(study):
+    _, rep, _, _ = study
+    t5 = rep["claims"]["table5"]
+    assert t5["objective"] == "rough" and t5["realizations"] == SMALL.opt_realizations
+    assert "smooth_objective" in t5 and "tail" in t5["window"]
+    opt = rep["optimisation"]
+    assert opt["methods"]["gradient"]["objective"] == "rough" and opt["smooth"]["objective"] == "smooth"
+    su = rep["suspension"]
+    # the rough objective's initial value is the mean over the same K profiles as the report's rough_mean
+    assert su["initial"]["rough_mean"]["ride_index"] == pytest.approx(
+        opt["methods"]["gradient"]["objective_initial"], rel=1e-9)
+    assert su["model_optimum"]["rough_mean"]["ride_index"] == pytest.approx(
+        opt["methods"]["gradient"]["objective_final"], rel=1e-9)
+    assert {"model_optimum", "model_optimum_smooth"} <= set(su)
+    md = (study[0] / "report.md").read_text()
+    assert f"averaged over {SMALL.opt_realizations} rough profiles" in md and "crossing only" in md
 
 
 def test_every_figure_and_the_report_are_written(study):
-    out, rep, _ = study
+    out, rep, _, _ = study
     try:
         import maglev_jax.optimize  # noqa: F401
         has_opt = True
@@ -62,7 +100,7 @@ def test_every_figure_and_the_report_are_written(study):
 
 
 def test_smooth_and_rough_runs_equal_simulate_cli(study):
-    _, rep, params = study
+    _, rep, params, _ = study
     got = rep["smooth"]["2"]["150"]
     cli = _cli_json("simulate", "--params", str(params), "--spans", "2", "--speed", "150", "--json")
     for key in ("max_deflection_m", "static_deflection_m", "daf"):
@@ -86,7 +124,7 @@ def test_smooth_and_rough_runs_equal_simulate_cli(study):
 
 
 def test_suspension_cases_and_claims_follow_from_the_runs(study):
-    _, rep, _ = study
+    _, rep, _, _ = study
     su = rep["suspension"]
     for key in ("ride_index", "car_end_accel_peak_g", "car_body_accel_peak_g"):  # the same run, twice
         assert su["initial"]["smooth"][key] == pytest.approx(rep["smooth"]["2"]["150"][key], rel=1e-12)
@@ -101,7 +139,7 @@ def test_suspension_cases_and_claims_follow_from_the_runs(study):
 
 
 def test_sweep_and_montecarlo_equal_their_cli_commands(study):
-    _, rep, params = study
+    _, rep, params, _ = study
     cli = _cli_json("sweep", "--params", str(params), "--spans", "1,2", "--speeds", "50,100,150", "--json")
     for n in ("1", "2"):
         for key in ("max_deflection_m", "daf"):
