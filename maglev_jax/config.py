@@ -61,7 +61,8 @@ from . import presets
 from ._checks import check_int, check_positive, check_range
 from .guideway import make_guideway
 from .solve import SolverConfig
-from .vehicle import G, MaglevCar, MovingForces, SprungMass, Suspension
+from .irregularity import AMPLITUDES
+from .vehicle import GAP_RATES, G, MaglevCar, MovingForces, SprungMass, Suspension
 
 __all__ = ["Config", "load_config", "DEFAULTS"]
 
@@ -122,8 +123,8 @@ _VEHICLE_KEYS = {
     "moving-force": {"loads", "offsets"},
 }
 _METHODS = ("tsit5", "dopri5", "dopri8")
-_GAP_RATES = ("total", "partial")
-_AMPLITUDES = ("gaussian", "fixed")
+_GAP_RATES = GAP_RATES
+_AMPLITUDES = AMPLITUDES
 _INT_KEYS = {"guideway.n_spans", "guideway.n_modes", "vehicle.n_cars", "simulation.n_save", "simulation.max_steps",
              "roughness.n_components", "roughness.seed"}
 _BOOL_KEYS = {"guideway.rigid"}

@@ -96,7 +96,7 @@ class ProfileGenerator(eqx.Module):
     amplitudes: str = eqx.field(static=True, default="gaussian")
 
     def __check_init__(self):
-        from .irregularity import AMPLITUDES
+        from .irregularity import _check_amplitudes
         from .spectra import PSD
 
         if self.psd is not None and not isinstance(self.psd, PSD):
@@ -105,9 +105,7 @@ class ProfileGenerator(eqx.Module):
         check_positive("generator.length", self.length)
         check_positive("generator.dx", self.dx)
         check_int("generator.n_components", self.n_components, 1)
-        if not isinstance(self.amplitudes, str) or self.amplitudes not in AMPLITUDES:
-            raise ValueError(f"roughness.amplitudes must be one of {', '.join(repr(a) for a in AMPLITUDES)}, "
-                             f"got {self.amplitudes!r}")
+        _check_amplitudes(self.amplitudes)
 
     def __call__(self, key):
         """The profile (an :class:`~maglev_jax.irregularity.Irregularity`) for ``key``."""

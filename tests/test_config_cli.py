@@ -220,6 +220,9 @@ INVALID = [
     pytest.param("n_save-two", "[simulation]\nn_save = 2\n", ValueError, "simulation.n_save", id="n_save-two"),
     pytest.param("method-unknown", '[simulation]\nmethod = "rk4"\n', ValueError, "simulation.method",
                  id="method-unknown"),
+    ("gap_rate-unknown", '[simulation]\ngap_rate = "convective"\n', ValueError, "simulation.gap_rate"),
+    ("gap_rate-number", "[simulation]\ngap_rate = 1\n", TypeError, "simulation.gap_rate"),
+    ("amplitudes-unknown", '[roughness]\namplitudes = "rayleigh"\n', ValueError, "roughness.amplitudes"),
     # unknown sections / keys, keys of another vehicle type
     ("unknown-key", "[guideway]\nspan_lenght = 24.0\n", ValueError, "guideway.span_lenght"),
     ("unknown-key-simulation", "[simulation]\nvelocity = 100.0\n", ValueError, "simulation.velocity"),
@@ -484,6 +487,8 @@ BAD_FILES = [
     ("key of another type", '[vehicle]\ntype = "sprung-mass"\ncar_mass = 1.0\n', "vehicle.car_mass"),
     ("invalid TOML", "[guideway\nspan_length = 1\n", "not valid TOML"),
     pytest.param("rtol = 0", "[simulation]\nrtol = 0.0\n", "simulation.rtol", id="rtol = 0"),
+    ("gap_rate unknown", '[simulation]\ngap_rate = "half"\n', "simulation.gap_rate"),
+    ("amplitudes unknown", '[roughness]\namplitudes = "uniform"\n', "roughness.amplitudes"),
 ]
 
 
