@@ -19,9 +19,9 @@ import jax
 if os.environ.get("MAGLEV_JAX_X64", "1") != "0":
     jax.config.update("jax_enable_x64", True)
 
-from .config import DEFAULTS, Config, load_config  # noqa: E402
-from .coupling import CoupledSystem  # noqa: E402
-from .guideway import (  # noqa: E402
+from .io.config import DEFAULTS, Config, load_config  # noqa: E402
+from .model.coupling import CoupledSystem  # noqa: E402
+from .model.guideway import (  # noqa: E402
     ModalBeam,
     RigidGuideway,
     make_guideway,
@@ -31,9 +31,11 @@ from .guideway import (  # noqa: E402
     two_span,
     two_span_symmetric_roots,
 )
-from . import comfort, presets, spectra  # noqa: E402
-from .frequency import body_accel_psd, body_accel_rms, body_accel_transfer  # noqa: E402
-from .irregularity import (  # noqa: E402
+from .outputs import comfort  # noqa: E402
+from .model import presets  # noqa: E402
+from .model import spectra  # noqa: E402
+from .solvers.frequency import body_accel_psd, body_accel_rms, body_accel_transfer  # noqa: E402
+from .model.irregularity import (  # noqa: E402
     CosineSum,
     HermiteProfile,
     Irregularity,
@@ -43,7 +45,7 @@ from .irregularity import (  # noqa: E402
     sample_profile,
     spectral_profile,
 )
-from .optimize import (  # noqa: E402
+from .studies.optimize import (  # noqa: E402
     OptimizationResult,
     RideObjective,
     SuspensionDesign,
@@ -56,11 +58,11 @@ from .optimize import (  # noqa: E402
     sensitivities,
     smooth_objective,
 )
-from .montecarlo import MonteCarloResult, ProfileGenerator, run_metrics, run_study  # noqa: E402
-from .sweep import speed_sweep  # noqa: E402
-from .spectra import FilterPSD, GermanPSD, PowerLaw, make_psd  # noqa: E402
-from .metrics import peak_abs, peaks_g, ride_index, ride_metrics, rms  # noqa: E402
-from .presets import (  # noqa: E402
+from .studies.montecarlo import MonteCarloResult, ProfileGenerator, run_metrics, run_study  # noqa: E402
+from .studies.sweep import speed_sweep  # noqa: E402
+from .model.spectra import FilterPSD, GermanPSD, PowerLaw, make_psd  # noqa: E402
+from .outputs.metrics import peak_abs, peaks_g, ride_index, ride_metrics, rms  # noqa: E402
+from .model.presets import (  # noqa: E402
     TABLE1_GUIDEWAY,
     TABLE2_VEHICLE,
     TABLE4_BOUNDS,
@@ -71,12 +73,12 @@ from .presets import (  # noqa: E402
     paper_suspension,
     yang_yau_case,
 )
-from .resolution import ResolutionWarning, check_resolution  # noqa: E402
-from .response import Response, grid_max, static_envelope  # noqa: E402
-from .solve import SolverConfig, SolverError, ensure_success, simulate, window  # noqa: E402
-from .vehicle import G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space  # noqa: E402
+from .solvers.resolution import ResolutionWarning, check_resolution  # noqa: E402
+from .outputs.response import Response, grid_max, static_envelope  # noqa: E402
+from .solvers.adaptive import SolverConfig, SolverError, ensure_success, simulate, window  # noqa: E402
+from .model.vehicle import G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space  # noqa: E402
 
-__version__ = "0.1.0"
+from ._version import __version__  # noqa: E402, F401
 
 __all__ = [
     "speed_sweep", "ride_metrics", "presets",

@@ -4,9 +4,9 @@ Every error in the input (flags, parameter file, an unusable ``--out``) prints
 one line on stderr and exits with code 2; nothing prints a traceback for bad
 input. A solver failure exits with code 1 (a sweep still writes the speeds that
 finished, with ``null`` for the failed ones); an interrupted run exits with 130.
-A :class:`~maglev_jax.resolution.ResolutionWarning` prints one line
+A :class:`~maglev_jax.solvers.resolution.ResolutionWarning` prints one line
 ``maglev-jax: warning: ...`` on stderr and the run goes on. Every file written
-carries the provenance of :func:`maglev_jax._io.run_metadata`.
+carries the provenance of :func:`maglev_jax.io.files.run_metadata`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 import time
 import warnings
 
-from .solve import SolverError
+from .solvers.options import SolverError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,7 +39,7 @@ def _add_common(p):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="maglev-jax", description="Differentiable maglev vehicle–guideway simulator.")
-    from . import __version__
+    from ._version import __version__
 
     parser.add_argument("--version", action="version", version=f"maglev-jax {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(args, **overrides):
-    from .config import load_config
+    from .io.config import load_config
 
     try:
         cfg = load_config(args.params)
@@ -124,7 +124,7 @@ def _load(args, **overrides):
 def _prepare_out(args):
     """Create ``--out`` before any work, so an unusable directory fails at once (exit 2)."""
     if getattr(args, "out", None):
-        from ._io import prepare_out_dir
+        from .io.files import prepare_out_dir
 
         try:
             prepare_out_dir(args.out)
@@ -133,7 +133,7 @@ def _prepare_out(args):
 
 
 def _metadata(cfg, command, seed=None, **extra):
-    from ._io import run_metadata
+    from .io.files import run_metadata
 
     return run_metadata(parameters=cfg.data, seed=seed, command=f"maglev-jax {command}", **extra)
 
@@ -141,12 +141,12 @@ def _metadata(cfg, command, seed=None, **extra):
 def cmd_simulate(args) -> int:
     import jax
 
-    from .plots import plot_response
-    from .solve import ensure_success, simulate
-    from .summary import probe_names, save_response, simulation_summary
+    from .io.plots import plot_response
+    from .solvers.adaptive import ensure_success, simulate
+    from .io.summary import probe_names, save_response, simulation_summary
 
-    from ._io import dumps_json
-    from .resolution import check_resolution
+    from .io.files import dumps_json
+    from .solvers.resolution import check_resolution
 
     cfg = _load(args, guideway__n_spans=args.spans, simulation__speed=args.speed, guideway__n_modes=args.modes)
     _prepare_out(args)
@@ -198,9 +198,9 @@ def _parse_speeds(text, default):
 def cmd_montecarlo(args) -> int:
     import numpy as np
 
-    from . import __version__
-    from .montecarlo import run_study
-    from .summary import probe_names
+    from ._version import __version__
+    from .studies.montecarlo import run_study
+    from .io.summary import probe_names
 
     cfg = _load(args, roughness__seed=args.seed)
     if args.realizations < 1:
@@ -246,7 +246,7 @@ def cmd_montecarlo(args) -> int:
     if args.out:
         from pathlib import Path
 
-        from ._io import atomic_savez, atomic_write_json
+        from .io.files import atomic_savez, atomic_write_json
 
         atomic_write_json(Path(args.out, "results.json"), out)
         atomic_savez(Path(args.out, "runs.npz"), metadata=meta, speeds=np.asarray(speeds), **res.runs)
@@ -256,7 +256,7 @@ def cmd_montecarlo(args) -> int:
                   f"(realizations {_short_list(e['failed_realizations'])}); they are left out of the statistics",
                   file=sys.stderr)
     if args.json:
-        from ._io import dumps_json
+        from .io.files import dumps_json
 
         print(dumps_json(out), end="")
     else:
@@ -272,11 +272,11 @@ def _short_list(items, n=10):
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
-    from ._io import atomic_write_json, atomic_write_text, dumps_json
-    from .plots import plot_sweep
-    from .presets import TABLE3_DAF
-    from .summary import probe_names
-    from .sweep import parse_speeds, speed_sweep, sweep_table
+    from .io.files import atomic_write_json, atomic_write_text, dumps_json
+    from .io.plots import plot_sweep
+    from .model.presets import TABLE3_DAF
+    from .io.summary import probe_names
+    from .studies.sweep import parse_speeds, speed_sweep, sweep_table
 
     cfg = _load(args)
     try:
@@ -360,8 +360,8 @@ def cmd_sweep(args) -> int:
 def cmd_optimize(args) -> int:
     from pathlib import Path
 
-    from .optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
-    from .plots import plot_before_after, plot_optimization_history
+    from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
+    from .io.plots import plot_before_after, plot_optimization_history
 
     cfg = _load(args)
     if args.realizations < 1:
@@ -403,7 +403,7 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import print_table, run_benchmark
+    from .validation.bench import print_table, run_benchmark
 
     log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     res = run_benchmark(quick=args.quick, log=log)
@@ -415,7 +415,7 @@ def cmd_bench(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .reproduce import reproduce
+    from .paper.reproduce import reproduce
 
     _prepare_out(args)
     try:
@@ -475,7 +475,7 @@ def _print_summary(s):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .resolution import ResolutionWarning
+    from .solvers.resolution import ResolutionWarning
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, ResolutionWarning):

@@ -1,6 +1,6 @@
 """Suspension optimisation: gradients through the solver against pattern search.
 
-Runs :func:`maglev_jax.optimize.optimize_suspension` (the library function behind
+Runs :func:`maglev_jax.studies.optimize.optimize_suspension` (the library function behind
 ``maglev-jax optimize``) once per method on the same problem and writes each
 run's JSON, the two histories in one plot (like the paper's Fig. 20), the
 Table-5-like tables, the before/after responses (Figs. 21–22) of the first
@@ -17,9 +17,9 @@ import json
 import sys
 from pathlib import Path
 
-from maglev_jax.config import load_config
-from maglev_jax.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
-from maglev_jax.plots import plot_before_after, plot_optimization_history
+from maglev_jax.io.config import load_config
+from maglev_jax.studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
+from maglev_jax.io.plots import plot_before_after, plot_optimization_history
 
 
 def main(argv=None):

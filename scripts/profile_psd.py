@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import maglev_jax as mj
-from maglev_jax.plots import plot_profile_psd
+from maglev_jax.io.plots import plot_profile_psd
 
 
 def main():

@@ -1,9 +1,9 @@
 """Print the validation table: closed-form cases and the independent scipy
-implementation against maglev-jax (a wrapper over maglev_jax.validation)."""
+implementation against maglev-jax (a wrapper over maglev_jax.validation.checks)."""
 
 import time
 
-from maglev_jax.validation import validation_rows
+from maglev_jax.validation.checks import validation_rows
 
 
 def main():

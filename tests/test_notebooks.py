@@ -37,8 +37,8 @@ def test_notebooks_are_stored_without_outputs():
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs(path, tmp_path, monkeypatch):
-    if "optimization" in path.stem and importlib.util.find_spec("maglev_jax.optimize") is None:
-        pytest.skip("maglev_jax.optimize (suspension optimisation) is not part of this installation yet")
+    if "optimization" in path.stem and importlib.util.find_spec("maglev_jax.studies.optimize") is None:
+        pytest.skip("maglev_jax.studies.optimize (suspension optimisation) is not part of this installation yet")
     if importlib.util.find_spec("nbclient") is not None and importlib.util.find_spec("ipykernel") is not None:
         import nbclient
         import nbformat

@@ -27,10 +27,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import maglev_jax as mj
-from maglev_jax.coupling import CoupledSystem
-from maglev_jax.guideway import AbstractGuideway
-from maglev_jax.montecarlo import ProfileGenerator
-from maglev_jax.pattern_search import pattern_search
+from maglev_jax.model.coupling import CoupledSystem
+from maglev_jax.model.guideway import AbstractGuideway
+from maglev_jax.studies.montecarlo import ProfileGenerator
+from maglev_jax.studies.pattern_search import pattern_search
 
 SETTINGS = settings(max_examples=8, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

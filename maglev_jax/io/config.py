@@ -1,0 +1,398 @@
+"""Parameter files (TOML) and the models they describe.
+
+A file has the sections ``[guideway]``, ``[vehicle]``, ``[suspension]`` and
+``[simulation]``; every key is optional and takes the paper's value when
+missing (Tables 1, 2 and 5). Unknown sections or keys, wrong types and
+out-of-range values raise ``ValueError``/``TypeError`` naming the key.
+
+=================  ==========================================================
+section.key        meaning (default)
+=================  ==========================================================
+guideway.rigid     rigid track, no beam (false)
+guideway.n_spans   number of spans (2)
+guideway.span_length  m, one number or a list of n_spans (24.768)
+guideway.elastic_modulus  Pa (35.6841e9)
+guideway.second_moment    m^4 (0.5432)
+guideway.mass_per_length  kg/m (3470.9)
+guideway.damping_ratio    modal damping ratio, [0, 1) (0.006)
+guideway.n_modes   beam modes kept, 1–200 (10)
+vehicle.type       "maglev-car" | "sprung-mass" | "moving-force"
+vehicle.length, car_mass, pitch_inertia, frame_mass_total, n_cars, car_spacing
+                   maglev car (Table 2; car_spacing defaults to length)
+vehicle.mass, stiffness, damping   sprung mass (Yang–Yau case)
+vehicle.loads, offsets   moving forces, N and m behind the first (the paper
+                   car's four static frame loads at 0, L/4, L/2, 3L/4)
+suspension.kp, cp, ks, cs   per frame, scalar or one per frame (Table 5 initial)
+simulation.speed   m/s (150)
+simulation.tail_s  free vibration after the crossing, s (0.5)
+simulation.probes  deflection probes, m (each midspan)
+simulation.n_save  saved instants (2001, raised when the roughness band needs more:
+                   two per shortest wavelength at simulation.speed)
+simulation.gap_rate  "total" | "partial": the primary damper's gap rate with the
+                   convective term V φ'(x) q of the total derivative (MODEL.md
+                   section 4) or the paper's literal partial derivative ("total")
+simulation.method, rtol, atol   solver ("tsit5", 1e-8, 1e-12)
+simulation.max_steps  step limit per segment between jumps (200000)
+roughness.model    "smooth" | "power-law" | "filter" | "german-low" | "german-high"
+                   ("power-law"; ``simulate`` is smooth unless the file sets it)
+roughness.A, w     power law S = A/Ω^w, A in m^(3-w) rad^(w-1) (4.032e-7 m·rad, 2)
+roughness.wavelength_min, wavelength_max   band, m (0.5, 100)
+roughness.r_f, strength   filter model (1/r_f) h' + h = W: rad/m, m²/(rad/m)
+roughness.n_components, dx   cosines and grid spacing of the generated profile
+                   (enough for the window; wavelength_min/10)
+roughness.amplitudes  "gaussian" | "fixed": random (Rayleigh) amplitudes per
+                   frequency bin, every profile a sample of the Gaussian process,
+                   or each bin's exact power with random phases only ("gaussian")
+roughness.seed     realization r uses fold_in(PRNGKey(seed), r) (0)
+=================  ==========================================================
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from ..model import presets
+from .._checks import check_int, check_positive, check_range
+from ..model.guideway import make_guideway
+from ..solvers.options import SolverConfig
+from ..model.irregularity import AMPLITUDES
+from ..model.vehicle import GAP_RATES, G, MaglevCar, MovingForces, SprungMass, Suspension
+
+__all__ = ["Config", "load_config", "DEFAULTS"]
+
+_CAR_STATIC_LOAD = (presets.TABLE2_VEHICLE["car_mass"] + presets.TABLE2_VEHICLE["frame_mass_total"]) * G / 4
+
+DEFAULTS = {
+    "guideway": {
+        "rigid": False,
+        "n_spans": 2,
+        "span_length": presets.TABLE1_GUIDEWAY["span_length"],
+        "elastic_modulus": presets.TABLE1_GUIDEWAY["elastic_modulus"],
+        "second_moment": presets.TABLE1_GUIDEWAY["second_moment"],
+        "mass_per_length": presets.TABLE1_GUIDEWAY["mass_per_length"],
+        "damping_ratio": presets.TABLE1_GUIDEWAY["damping_ratio"],
+        "n_modes": 10,
+    },
+    "vehicle": {
+        "type": "maglev-car",
+        **presets.TABLE2_VEHICLE,
+        "n_cars": 1,
+        "car_spacing": None,
+        "mass": presets.YANG_YAU_SPRUNG_MASS["mass"],
+        "stiffness": presets.YANG_YAU_SPRUNG_MASS["stiffness"],
+        "damping": presets.YANG_YAU_SPRUNG_MASS["damping"],
+        "loads": [_CAR_STATIC_LOAD] * 4,
+        "offsets": [i * presets.TABLE2_VEHICLE["length"] / 4 for i in range(4)],
+    },
+    "suspension": dict(presets.TABLE5_INITIAL),
+    "simulation": {
+        "speed": 150.0,
+        "tail_s": 0.5,
+        "probes": None,
+        "n_save": 2001,
+        "method": "tsit5",
+        "rtol": 1e-8,
+        "atol": 1e-12,
+        "max_steps": 200_000,
+        "gap_rate": "total",
+    },
+    "roughness": {
+        "model": "power-law",
+        "A": 4.032e-7,
+        "w": 2.0,
+        "wavelength_min": 0.5,
+        "wavelength_max": 100.0,
+        "r_f": None,
+        "strength": None,
+        "n_components": None,
+        "dx": None,
+        "amplitudes": "gaussian",
+        "seed": 0,
+    },
+}
+
+_VEHICLE_KEYS = {
+    "maglev-car": {"length", "car_mass", "pitch_inertia", "frame_mass_total", "n_cars", "car_spacing"},
+    "sprung-mass": {"mass", "stiffness", "damping"},
+    "moving-force": {"loads", "offsets"},
+}
+_METHODS = ("tsit5", "dopri5", "dopri8")
+_GAP_RATES = GAP_RATES
+_AMPLITUDES = AMPLITUDES
+_INT_KEYS = {"guideway.n_spans", "guideway.n_modes", "vehicle.n_cars", "simulation.n_save", "simulation.max_steps",
+             "roughness.n_components", "roughness.seed"}
+_BOOL_KEYS = {"guideway.rigid"}
+_STR_KEYS = {"vehicle.type", "simulation.method", "simulation.gap_rate", "roughness.model", "roughness.amplitudes"}
+_ROUGHNESS_MODELS = ("smooth", "power-law", "filter", "german-low", "german-high")
+_LIST_KEYS = {"guideway.span_length", "vehicle.loads", "vehicle.offsets", "simulation.probes",
+              "suspension.kp", "suspension.cp", "suspension.ks", "suspension.cs"}
+
+
+def _check_type(key: str, value):
+    if key in _BOOL_KEYS:
+        if not isinstance(value, bool):
+            raise TypeError(f"{key} must be true or false, got {value!r}")
+        return
+    if key in _STR_KEYS:
+        if not isinstance(value, str):
+            raise TypeError(f"{key} must be a string, got {value!r}")
+        return
+    if key in _INT_KEYS:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise TypeError(f"{key} must be an integer, got {value!r}")
+        return
+    items = value if (key in _LIST_KEYS and isinstance(value, list)) else [value]
+    for v in items:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise TypeError(f"{key} must be a number{' or a list of numbers' if key in _LIST_KEYS else ''}, "
+                            f"got {value!r}")
+        if not math.isfinite(v):
+            raise ValueError(f"{key} must be finite, got {v!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """A complete, validated parameter set (the defaults merged with a file).
+
+    Attributes:
+        data: nested dict ``section → key → value``.
+        given: the ``section.key`` names the user set explicitly.
+    """
+
+    data: dict
+    given: frozenset = frozenset()
+
+    # -- construction ------------------------------------------------------
+    @classmethod
+    def from_dict(cls, user: dict | None = None) -> "Config":
+        """Merge ``user`` (same layout as the TOML file) over :data:`DEFAULTS`."""
+        data = copy.deepcopy(DEFAULTS)
+        given = set()
+        for section, values in (user or {}).items():
+            if section not in data:
+                raise ValueError(f"unknown section [{section}]; allowed: {', '.join(sorted(data))}")
+            if not isinstance(values, dict):
+                raise TypeError(f"[{section}] must be a table of keys")
+            for key, value in values.items():
+                if key not in data[section]:
+                    raise ValueError(
+                        f"unknown key {section}.{key}; allowed: {', '.join(sorted(data[section]))}"
+                    )
+                _check_type(f"{section}.{key}", value)
+                data[section][key] = value
+                given.add(f"{section}.{key}")
+        cfg = cls(data, frozenset(given))
+        cfg._validate()
+        return cfg
+
+    def with_overrides(self, **flat) -> "Config":
+        """A copy with ``section__key=value`` overrides (``None`` values skipped)."""
+        user = {}
+        for k in self.given:
+            s, key = k.split(".")
+            user.setdefault(s, {})[key] = self.data[s][key]
+        for name, value in flat.items():
+            if value is None:
+                continue
+            s, key = name.split("__")
+            user.setdefault(s, {})[key] = value
+        return Config.from_dict(user)
+
+    def _validate(self):
+        vtype = self.data["vehicle"]["type"]
+        if vtype not in _VEHICLE_KEYS:
+            raise ValueError(f"vehicle.type must be one of {', '.join(_VEHICLE_KEYS)}, got {vtype!r}")
+        for key in self.given:
+            s, k = key.split(".")
+            if s == "vehicle" and k != "type" and k not in _VEHICLE_KEYS[vtype]:
+                raise ValueError(f"vehicle.{k} does not apply to vehicle.type = {vtype!r}; "
+                                 f"allowed: {', '.join(sorted(_VEHICLE_KEYS[vtype]))}")
+            if s == "suspension" and vtype != "maglev-car":
+                raise ValueError(f"{key} applies only to vehicle.type = 'maglev-car', not {vtype!r}")
+        sim = self.data["simulation"]
+        if sim["method"] not in _METHODS:
+            raise ValueError(f"simulation.method must be one of {', '.join(_METHODS)}, got {sim['method']!r}")
+        check_range("simulation.rtol", sim["rtol"], 0.0, 1.0, low_open=True)
+        check_positive("simulation.atol", sim["atol"])
+        check_int("simulation.n_save", sim["n_save"], 3)
+        check_int("simulation.max_steps", sim["max_steps"], 1)
+        if sim["gap_rate"] not in _GAP_RATES:
+            raise ValueError(f"simulation.gap_rate must be one of {', '.join(_GAP_RATES)}, got {sim['gap_rate']!r}")
+        rough = self.data["roughness"]
+        if rough["model"] not in _ROUGHNESS_MODELS:
+            raise ValueError(f"roughness.model must be one of {', '.join(_ROUGHNESS_MODELS)}, got {rough['model']!r}")
+        if rough["n_components"] is not None:
+            check_int("roughness.n_components", rough["n_components"], 1, 1_000_000)
+        if rough["dx"] is not None:
+            check_positive("roughness.dx", rough["dx"])
+        check_int("roughness.seed", rough["seed"], 0)
+        if rough["amplitudes"] not in _AMPLITUDES:
+            raise ValueError(f"roughness.amplitudes must be one of {', '.join(_AMPLITUDES)}, "
+                             f"got {rough['amplitudes']!r}")
+        self.psd()
+        # building the models runs every range check of the constructors
+        g, _ = self.build()
+        check_positive("simulation.speed", sim["speed"])
+        check_positive("simulation.tail_s", sim["tail_s"], allow_zero=True)
+        if sim["probes"] is not None:
+            p = np.atleast_1d(np.asarray(sim["probes"], float))
+            if p.size == 0:
+                raise ValueError("simulation.probes must list at least one position (m), or be left out")
+            total = float(g.total_length())
+            if np.any(p < 0) or np.any(p > total):
+                raise ValueError(f"simulation.probes must lie in [0, {total:.6g}] m (the guideway), got {p}")
+
+    # -- models --------------------------------------------------------------
+    @property
+    def speed(self) -> float:
+        return float(self.data["simulation"]["speed"])
+
+    @property
+    def gap_rate(self) -> str:
+        return str(self.data["simulation"]["gap_rate"])
+
+    @property
+    def tail_s(self) -> float:
+        return float(self.data["simulation"]["tail_s"])
+
+    @property
+    def probes(self):
+        p = self.data["simulation"]["probes"]
+        return None if p is None else np.atleast_1d(np.asarray(p, float))
+
+    def guideway(self):
+        gw = self.data["guideway"]
+        return make_guideway(
+            n_spans=gw["n_spans"], span_length=gw["span_length"], elastic_modulus=gw["elastic_modulus"],
+            second_moment=gw["second_moment"], mass_per_length=gw["mass_per_length"],
+            damping_ratio=gw["damping_ratio"], n_modes=gw["n_modes"], rigid=gw["rigid"],
+        )
+
+    def suspension(self) -> Suspension:
+        s = self.data["suspension"]
+        return Suspension(**{k: np.asarray(s[k], float) for k in ("kp", "cp", "ks", "cs")})
+
+    def vehicle(self):
+        v = self.data["vehicle"]
+        if v["type"] == "maglev-car":
+            return MaglevCar(length=v["length"], car_mass=v["car_mass"], pitch_inertia=v["pitch_inertia"],
+                             frame_mass_total=v["frame_mass_total"], suspension=self.suspension(),
+                             n_cars=v["n_cars"], car_spacing=v["car_spacing"], gap_rate=self.gap_rate)
+        if v["type"] == "sprung-mass":
+            return SprungMass(mass=float(v["mass"]), stiffness=float(v["stiffness"]), damping=float(v["damping"]),
+                              gap_rate=self.gap_rate)
+        return MovingForces(loads=v["loads"], offsets=v["offsets"])
+
+    @property
+    def rough(self) -> bool:
+        """Whether ``simulate`` runs on a rough guideway: the file sets ``roughness.model``
+        to something other than "smooth" (``montecarlo`` always uses the section)."""
+        return "roughness.model" in self.given and self.data["roughness"]["model"] != "smooth"
+
+    def psd(self):
+        """The roughness PSD of ``[roughness]`` (``None`` for model "smooth")."""
+        from ..model.spectra import make_psd
+
+        r = self.data["roughness"]
+        if r["model"] == "smooth":
+            return None
+        params = {k: r[k] for k in ("A", "w", "r_f", "strength", "wavelength_min", "wavelength_max")}
+        if r["model"] == "filter":
+            for k in ("r_f", "strength"):
+                if r[k] is None:
+                    raise ValueError(f"roughness.{k} is required for roughness.model = 'filter'")
+        return make_psd(r["model"], **params)
+
+    def profile_generator(self, max_speed: float | None = None):
+        """A :class:`~maglev_jax.studies.montecarlo.ProfileGenerator` covering the window at
+        speeds up to ``max_speed`` (default: ``simulation.speed``)."""
+        from ..studies.montecarlo import ProfileGenerator
+
+        g, v = self.build()
+        r = self.data["roughness"]
+        return ProfileGenerator.covering(self.psd(), g, v, max_speed or self.speed, self.tail_s,
+                                         dx=r["dx"], n_components=r["n_components"], amplitudes=r["amplitudes"])
+
+    def build(self):
+        """``(guideway, vehicle)`` described by this configuration."""
+        return self.guideway(), self.vehicle()
+
+    def n_save(self, max_speed: float | None = None) -> int:
+        """Saved instants of a run: ``simulation.n_save`` when the file sets it, else
+        the default 2001 raised to what the roughness band needs at ``max_speed``
+        (default ``simulation.speed``): at least
+        :data:`~maglev_jax.solvers.resolution.SAVES_PER_WAVELENGTH` saved instants per
+        shortest wavelength over the window, so the default rough runs pass
+        :func:`~maglev_jax.solvers.resolution.check_resolution`."""
+        s = self.data["simulation"]
+        if "simulation.n_save" in self.given:
+            return int(s["n_save"])
+        psd = self.psd()
+        if psd is None:
+            return int(s["n_save"])
+        from ..model.coupling import CoupledSystem
+        from ..solvers.resolution import SAVES_PER_WAVELENGTH
+
+        V = float(max_speed or self.speed)
+        g, v = self.build()
+        t_end = float(CoupledSystem(g, v, V).crossing_time()) + self.tail_s
+        need = math.ceil(SAVES_PER_WAVELENGTH * V * t_end / float(psd.wavelength_min) * (1 - 1e-12)) + 1
+        return max(int(s["n_save"]), need)
+
+    def solver(self, max_speed: float | None = None) -> SolverConfig:
+        """The :class:`~maglev_jax.solvers.adaptive.SolverConfig` of ``[simulation]``, with
+        :meth:`n_save` for runs up to ``max_speed`` (default ``simulation.speed``)."""
+        s = self.data["simulation"]
+        return SolverConfig(method=s["method"], rtol=float(s["rtol"]), atol=float(s["atol"]),
+                            n_save=self.n_save(max_speed), max_steps=s["max_steps"])
+
+    def to_toml(self) -> str:
+        """The full parameter set as TOML text (``None`` entries omitted)."""
+        vtype = self.data["vehicle"]["type"]
+        lines = []
+        for section, values in self.data.items():
+            if section == "suspension" and vtype != "maglev-car":
+                continue
+            lines.append(f"[{section}]")
+            for k, v in values.items():
+                if v is None or (section == "vehicle" and k != "type" and k not in _VEHICLE_KEYS[vtype]):
+                    continue
+                if isinstance(v, bool):
+                    lines.append(f"{k} = {'true' if v else 'false'}")
+                elif isinstance(v, str):
+                    lines.append(f'{k} = "{v}"')
+                elif isinstance(v, (list, tuple)):
+                    lines.append(f"{k} = [{', '.join(repr(float(x)) for x in v)}]")
+                else:
+                    lines.append(f"{k} = {v!r}")
+            lines.append("")
+        return "\n".join(lines)
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read a TOML parameter file (``None``: the defaults).
+
+    Raises:
+        ValueError: unreadable file, TOML syntax error, unknown key or bad value.
+        TypeError: a value of the wrong type.
+    """
+    if path is None:
+        return Config.from_dict({})
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise ValueError(f"cannot read parameter file {str(p)!r}: {e.strerror or e}") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f"cannot read parameter file {str(p)!r}: not UTF-8 text (byte {e.start})") from None
+    try:
+        user = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ValueError(f"parameter file {str(p)!r} is not valid TOML: {e}") from None
+    return Config.from_dict(user)

@@ -1,0 +1,196 @@
+r"""Coupling of guideway and vehicle (MODEL.md section 4).
+
+Contact ``i`` sits at ``x_i(t) = V t − d_i``. With ``y_i = Σ φ_k(x_i) q_k`` and
+the *total* time derivative ``ẏ_i = Σ φ_k(x_i) q̇_k + V Σ φ_k'(x_i) q_k``, the
+primary (magnet) force is
+
+    F_i = k_p (z_i − y_i − s_i) + c_p (ż_i − ẏ_i − ṡ_i),
+
+where ``z_i`` is the DOF the contact acts on. The vehicle feels ``−F_i`` (through
+``M Ÿ + C Ẏ + K Y = B u``), the guideway feels ``W_i + F_i`` at ``x_i``:
+
+    q̈_k + 2 ξ ω_k q̇_k + ω_k² q_k = (1/M_k) Σ_i (W_i + F_i) φ_k(x_i)      (eq. 28)
+
+Since ``φ = 0`` off the beam, a contact loads the beam only while on it.
+
+With ``vehicle.gap_rate == "partial"`` (the paper's literal notation ``ẏ(x_i, t)``)
+the convective term ``V Σ φ_k'(x_i) q_k`` is left out of ``ẏ_i``: the primary
+damper then sees no force step ``c_p V y'`` when a frame enters or leaves the beam.
+The total derivative is the default (it is the rate of the air gap).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .guideway import AbstractGuideway
+from .irregularity import Irregularity, Smooth
+from .vehicle import VehicleSystem, assemble
+
+__all__ = ["CoupledSystem", "State", "accel_rows"]
+
+State = tuple  # (q, q̇, Y, Ẏ)
+
+
+class CoupledSystem(eqx.Module):
+    """The coupled guideway–vehicle ODE at one speed.
+
+    Fields:
+        guideway: any guideway module.
+        vehicle: an assembled :class:`~maglev_jax.model.vehicle.VehicleSystem`.
+        speed: vehicle speed ``V`` (m/s).
+        irregularity: the profile ``h`` (default smooth).
+    """
+
+    guideway: AbstractGuideway
+    vehicle: VehicleSystem
+    speed: jax.Array
+    irregularity: Irregularity
+    mass_inverse: jax.Array
+
+    def __init__(self, guideway, vehicle, speed, irregularity=None):
+        self.guideway = guideway
+        self.vehicle = assemble(vehicle)
+        self.speed = jnp.asarray(speed, float)
+        self.irregularity = Smooth() if irregularity is None else irregularity
+        M = self.vehicle.M
+        self.mass_inverse = jnp.linalg.inv(M) if M.shape[0] else M
+
+    # -- bookkeeping -------------------------------------------------------
+    @property
+    def n_modes(self) -> int:
+        return self.guideway.n_modes
+
+    def initial_state(self) -> State:
+        """Everything at rest in static equilibrium (MODEL.md section 4)."""
+        n, nv = self.n_modes, self.vehicle.n_dof
+        return (jnp.zeros(n), jnp.zeros(n), jnp.zeros(nv), jnp.zeros(nv))
+
+    def contact_positions(self, t):
+        return self.speed * t - self.vehicle.offsets
+
+    def jump_times(self):
+        """Times at which a contact enters or leaves the beam (``φ'`` jumps there)."""
+        d = self.vehicle.offsets
+        return jnp.sort(jnp.concatenate([d, self.guideway.total_length() + d]) / self.speed)
+
+    def crossing_time(self):
+        """Time until the last contact leaves the guideway."""
+        return (self.guideway.total_length() + jnp.max(self.vehicle.offsets)) / self.speed
+
+    # -- physics -----------------------------------------------------------
+    def on_guideway(self, t):
+        """Which contacts are on the beam at ``t`` (use an instant strictly
+        between two jump times, see :meth:`jump_times`)."""
+        x = self.contact_positions(t)
+        return (x > 0.0) & (x < self.guideway.total_length())
+
+    def contact_kinematics(self, t, state, on=None):
+        """Guideway and profile at each contact.
+
+        Arguments:
+            t: time (s).
+            state: ``(q, q̇, Y, Ẏ)``.
+            on: optional on-beam mask per contact (see :meth:`on_guideway`).
+
+        Returns:
+            ``(phi, y, yd, s, sd)``: mode shapes ``(n_c, n_modes)``, deflection,
+            its time derivative (total, or partial with ``gap_rate == "partial"``),
+            irregularity and its time derivative, each ``(n_c,)``.
+        """
+        q, qd, _, _ = state
+        x = self.contact_positions(t)
+        phi, dphi = self.guideway.mode_shapes(x, on)
+        y = phi @ q
+        yd = phi @ qd
+        if self.vehicle.convective_gap_rate:
+            yd = yd + self.speed * (dphi @ q)
+        h, dh = self.irregularity(x)
+        return phi, y, yd, h, self.speed * dh
+
+    def primary_force(self, state, y, yd, s, sd):
+        """``F_i = k_p (z_i − y_i − s_i) + c_p (ż_i − ẏ_i − ṡ_i)`` (0 for moving forces)."""
+        _, _, Y, Yd = state
+        veh = self.vehicle
+        if not veh.has_dofs:
+            return jnp.zeros_like(y)
+        idx = np.asarray(veh.contact_dof)
+        return veh.kp * (Y[idx] - y - s) + veh.cp * (Yd[idx] - yd - sd)
+
+    def accelerations(self, t, state, on=None):
+        """Modal and vehicle accelerations, and the contact quantities behind them.
+
+        Arguments:
+            t, state, on: as :meth:`contact_kinematics`.
+
+        Returns:
+            ``(qdd, Ydd, aux)`` with ``aux`` a dict of ``y``, ``yd``, ``s``, ``F``.
+        """
+        q, qd, Y, Yd = state
+        veh = self.vehicle
+        phi, y, yd, s, sd = self.contact_kinematics(t, state, on)
+        F = self.primary_force(state, y, yd, s, sd)
+        g = self.guideway
+        omega = g.frequencies()
+        qdd = (phi.T @ (veh.weights + F)) / g.modal_masses() - 2.0 * g.damping_ratios() * omega * qd - omega**2 * q
+        if veh.has_dofs:
+            idx = np.asarray(veh.contact_dof)
+            u = veh.kp * (y + s) + veh.cp * (yd + sd)  # eq. (35)
+            rhs = jnp.zeros(veh.n_dof).at[idx].add(u) - veh.C @ Yd - veh.K @ Y
+            Ydd = self.mass_inverse @ rhs
+        else:
+            Ydd = jnp.zeros(0)
+        return qdd, Ydd, {"y": y, "yd": yd, "s": s, "F": F}
+
+    def vector_field(self, t, state, on=None):
+        """``d/dt (q, q̇, Y, Ẏ)`` for diffrax (``args`` is the on-beam mask)."""
+        _, qd, _, Yd = state
+        qdd, Ydd, _ = self.accelerations(t, state, on)
+        return (qd, qdd, Yd, Ydd)
+
+
+def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
+    r"""The same equations (eq. 28 and eq. 35 with the primary force above) as a
+    linear system in the state, for contact mode shapes ``phi``, ``dphi`` ``(n_c, n)``
+    (zero off the beam) — the form the fast engine (:mod:`maglev_jax.solvers.engine`) steps.
+
+    The state is ``z = (q, q̇, Y, Ẏ)``; the rows of ``q`` and ``Y`` are the identity
+    on ``q̇`` and ``Ẏ``, the others are ``(q̈, Ÿ) = A_acc z + b_acc + G_acc r`` with
+    ``r = (h(x_i), h'(x_i))_i``. :meth:`CoupledSystem.accelerations` evaluates them
+    directly; tests/test_coupled.py checks that both agree.
+
+    Returns:
+        ``(A_acc, b_acc, G_acc)``: ``(n + n_v, N)``, ``(n + n_v,)``, ``(n + n_v, 2 n_c)``.
+    """
+    n = guideway.n_modes
+    nv = veh.n_dof
+    nc = veh.n_contacts
+    omega = guideway.frequencies()
+    inv_m = 1.0 / guideway.modal_masses()
+    zeta = guideway.damping_ratios()
+    zq = jnp.zeros((n, 2 * nv))
+    Aq = jnp.concatenate([-jnp.diag(omega**2), -jnp.diag(2.0 * zeta * omega), zq], 1)  # (n, N)
+    bq = inv_m * (phi.T @ veh.weights)
+    Gq = jnp.zeros((n, 2 * nc))
+    if not veh.has_dofs:
+        return Aq, bq, Gq
+    kp, cp = veh.kp, veh.cp
+    E = veh.input_matrix()  # (nv, nc)
+    z_nc = jnp.zeros((nc, nv))
+    Jy = jnp.concatenate([phi, jnp.zeros((nc, n)), z_nc, z_nc], 1)  # y_i
+    conv = V * dphi if veh.convective_gap_rate else jnp.zeros_like(dphi)
+    Jyd = jnp.concatenate([conv, phi, z_nc, z_nc], 1)  # ẏ_i (total, or partial: no V φ' q)
+    JY = jnp.concatenate([jnp.zeros((nc, 2 * n)), E.T, z_nc], 1)
+    JYd = jnp.concatenate([jnp.zeros((nc, 2 * n)), z_nc, E.T], 1)
+    Fz = kp[:, None] * (JY - Jy) + cp[:, None] * (JYd - Jyd)  # F_i = Fz z + Fr r
+    Fr = jnp.concatenate([-jnp.diag(kp), -V * jnp.diag(cp)], 1)
+    Minv = jnp.linalg.inv(veh.M)
+    Uz = kp[:, None] * Jy + cp[:, None] * Jyd  # u_i = Uz z − Fr r   (eq. 35)
+    Aq = Aq + inv_m[:, None] * (phi.T @ Fz)
+    Gq = inv_m[:, None] * (phi.T @ Fr)
+    AY = Minv @ (E @ Uz) - jnp.concatenate([jnp.zeros((nv, 2 * n)), Minv @ veh.K, Minv @ veh.C], 1)
+    GY = -Minv @ (E @ Fr)
+    return (jnp.concatenate([Aq, AY]), jnp.concatenate([bq, jnp.zeros(nv)]), jnp.concatenate([Gq, GY]))

@@ -1,0 +1,138 @@
+r"""Response of a simulation and its basic measures (MODEL.md section 6).
+
+* guideway deflection at probes (default: each midspan) and its maximum over
+  the window;
+* static deflection: the quasi-static influence of the vehicle's static loads
+  at the probe, maximised over vehicle position;
+* DAF = max dynamic / max static deflection at the same probe (eq. 31);
+* car-body acceleration at the centre of gravity and at the ends
+  (``z̈_v ± (L_v/2) θ̈_v``), pitch acceleration, frame accelerations, air-gap
+  variation ``z_f,i − y_i − s_i`` and contact forces ``W_i + F_i``.
+
+Maxima over a sampled history are refined by a parabola through the largest
+sample and its neighbours, so they do not depend on the sampling to first order.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+__all__ = ["Response", "grid_max", "static_envelope"]
+
+
+def grid_max(values, axis: int = 0):
+    """Maximum of sampled values along ``axis``, refined by a parabola through
+    the largest sample and its two neighbours (uniform sampling assumed).
+
+    The vertex offset is limited to half a sample, so a kink or an end-point
+    maximum returns the sample value. Differentiable almost everywhere.
+
+    Arguments:
+        values: samples; ``axis`` is the sampled dimension.
+
+    Returns:
+        The refined maximum, ``values`` reduced over ``axis``.
+    """
+    v = jnp.moveaxis(jnp.asarray(values), axis, 0)
+    n = v.shape[0]
+    j = jax.lax.stop_gradient(jnp.argmax(v, axis=0))
+    jc = jnp.clip(j, 1, n - 2)
+    take = lambda k: jnp.take_along_axis(v, k[None], axis=0)[0]  # noqa: E731
+    ym, y0, yp = take(jc - 1), take(jc), take(jc + 1)
+    curv = ym - 2.0 * y0 + yp
+    interior = (j >= 1) & (j <= n - 2) & (curv < 0)
+    safe = jnp.where(interior, curv, -1.0)
+    delta = jnp.clip(0.5 * (ym - yp) / safe, -0.5, 0.5)
+    refined = y0 - 0.25 * (ym - yp) * delta
+    return jnp.where(interior, refined, take(j))
+
+
+def static_envelope(guideway, vehicle, probes, n_positions: int = 2001):
+    """Maximum quasi-static deflection at each probe over all vehicle positions.
+
+    The static loads ``W_i`` (at offsets ``d_i``) are placed with the front
+    contact at ``X`` for ``n_positions`` values of ``X`` from 0 to
+    ``L_total + max d_i``; the exact static deflection (flexibility method) is
+    maximised over ``X`` with :func:`grid_max`.
+
+    Arguments:
+        guideway: a guideway module.
+        vehicle: an assembled vehicle (:class:`~maglev_jax.model.vehicle.VehicleSystem`).
+        probes: probe positions (m), ``(n_p,)``.
+        n_positions: number of vehicle positions sampled.
+
+    Returns:
+        ``(n_p,)`` maximum static deflection (m, positive downward).
+    """
+    if guideway.n_modes == 0:
+        return jnp.zeros(jnp.shape(probes))
+    span = guideway.total_length() + jnp.max(vehicle.offsets)
+    X = jnp.linspace(0.0, 1.0, n_positions) * span
+    ys = jax.vmap(lambda x0: guideway.static_deflection(probes, x0 - vehicle.offsets, vehicle.weights))(X)
+    return grid_max(ys, axis=0)
+
+
+class Response(eqx.Module):
+    """Time histories of one run (``nt`` saved instants).
+
+    Fields:
+        t: time (s), ``(nt,)``.
+        speed: vehicle speed (m/s).
+        probes: probe positions (m), ``(n_p,)``.
+        deflection: guideway deflection at the probes (m, down), ``(nt, n_p)``.
+        static_deflection: maximum static deflection at the probes (m), ``(n_p,)``.
+        q, qd, qdd: modal coordinates and their rates, ``(nt, n_modes)``.
+        Y, Yd, Ydd: vehicle DOFs, velocities, accelerations, ``(nt, n_dof)``.
+        contact_x: contact positions (m), ``(nt, n_c)``.
+        contact_force: load on the track at each contact, ``W_i + F_i`` (N), ``(nt, n_c)``.
+        air_gap: air-gap variation ``z_i − y_i − s_i`` (m), ``(nt, n_c)``
+            (zero width for moving forces).
+        car_body_accel: body heave acceleration at the centre of gravity (m/s²),
+            ``(nt, n_bodies)``; for a sprung mass, the mass.
+        pitch_accel: body pitch acceleration (rad/s²), ``(nt, n_bodies)``.
+        car_end_accel: body acceleration at the front and rear ends (m/s²),
+            ``(nt, n_bodies, 2)``.
+        frame_accel: levitation-frame accelerations (m/s²), ``(nt, n_frames)``.
+        lever_arms: suspension positions ``l_n`` ahead of each body's centre (m).
+        n_steps: accepted solver steps.
+        success: ``True`` when the solver reached the end of the window with a
+            finite state (see :func:`~maglev_jax.solvers.adaptive.ensure_success`).
+    """
+
+    t: jax.Array
+    speed: jax.Array
+    probes: jax.Array
+    deflection: jax.Array
+    static_deflection: jax.Array
+    q: jax.Array
+    qd: jax.Array
+    qdd: jax.Array
+    Y: jax.Array
+    Yd: jax.Array
+    Ydd: jax.Array
+    contact_x: jax.Array
+    contact_force: jax.Array
+    air_gap: jax.Array
+    car_body_accel: jax.Array
+    pitch_accel: jax.Array
+    car_end_accel: jax.Array
+    frame_accel: jax.Array
+    lever_arms: jax.Array
+    n_steps: jax.Array
+    success: jax.Array
+
+    def max_deflection(self):
+        """Maximum deflection at each probe over the window (m), ``(n_p,)``."""
+        return grid_max(self.deflection, axis=0)
+
+    def daf(self):
+        """Dynamic amplification factor per probe, eq. (31): max dynamic over max static.
+
+        Raises:
+            ValueError: for a rigid guideway (no deflection to amplify).
+        """
+        if self.q.shape[-1] == 0:
+            raise ValueError("DAF is undefined on a rigid guideway (guideway.rigid = true)")
+        return self.max_deflection() / self.static_deflection

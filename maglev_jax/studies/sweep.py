@@ -1,0 +1,253 @@
+"""Speed sweeps: deflection, static deflection and DAF per probe over a grid of
+speeds, vmapped over speeds (MODEL.md section 6, paper section 5.3).
+
+A sweep may be split into chunks of ``chunk_size`` speeds, each one batched
+call of the same compiled function. With ``out_dir`` every finished chunk is
+written at once (write-then-rename), so an interrupted sweep (Ctrl-C, SIGKILL)
+resumes with ``resume=True`` without recomputing finished chunks and ends with
+exactly the numbers of an uninterrupted sweep with the same ``chunk_size``.
+A speed at which the solver fails is flagged (``success = False``) and its
+metrics are NaN, never a number that looks right.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._checks import check_int, check_positive
+from ..outputs.metrics import peak_abs
+from ..solvers.adaptive import SolverConfig, simulate
+from ..model.vehicle import G
+
+__all__ = ["speed_sweep", "parse_speeds", "sweep_table"]
+
+_FIELDS = ("max_deflection_m", "static_deflection_m", "car_body_accel_peak_g", "success")
+FORMAT_VERSION = 1
+
+
+@jax.jit
+def _batch(guideway, vehicle, speeds, tail_s, probes, irregularity, solver):
+    """One vmapped call over ``speeds``; module-level so that every chunk of a sweep
+    (and every sweep of the same structure) reuses one compiled function."""
+
+    def one(V):
+        r = simulate(guideway, vehicle, V, irregularity=irregularity, tail_s=tail_s, probes=probes, solver=solver)
+        peak = peak_abs(r.car_body_accel) / G if r.car_body_accel.shape[-1] else jnp.nan
+        return r.max_deflection(), r.static_deflection, peak, r.success, r.probes
+
+    return jax.vmap(one)(speeds)
+
+
+def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver):
+    """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed)."""
+    pad = np.concatenate([speeds, np.full(size - speeds.size, speeds[-1])])
+    probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
+    out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
+                                irregularity, solver))
+    mx, st, peak, ok, pr = (np.asarray(v)[: speeds.size] for v in out)
+    return {"speeds": speeds, "max_deflection_m": mx, "static_deflection_m": st,
+            "car_body_accel_peak_g": peak, "success": ok, "probes": pr[0]}
+
+
+def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: SolverConfig | None = None,
+                irregularity=None, chunk_size: int | None = None, out_dir=None, resume: bool = False,
+                identity: dict | None = None, prefix: str = "sweep", max_chunks: int | None = None):
+    """Simulate every speed of ``speeds``, vmapped over speeds.
+
+    Arguments:
+        guideway, vehicle, tail_s, probes, solver, irregularity: as
+            :func:`~maglev_jax.solvers.adaptive.simulate`.
+        speeds: speeds (m/s), each finite and > 0.
+        chunk_size: speeds per batched call (default: all in one). Results do not
+            depend on it beyond the last bits of vectorised arithmetic (see the
+            determinism tests); a resumed sweep must use the same value.
+        out_dir: write each finished chunk to ``out_dir/<prefix>_c<k>.npz``
+            atomically, with ``out_dir/<prefix>_progress.json`` describing the sweep.
+        resume: continue a sweep found in ``out_dir`` (same identity), loading
+            its finished chunks instead of recomputing them.
+        identity: JSON-able description (parameters, ...) stored in the progress
+            file and compared on resume, besides the speeds and chunk size.
+        prefix: file-name prefix in ``out_dir`` (one per sweep sharing a directory).
+        max_chunks: compute at most this many chunks (the rest is left for a
+            later ``resume``; the result then has ``complete = False``).
+
+    Returns:
+        Dict of numpy arrays: ``speeds`` ``(n_v,)``; ``max_deflection_m``,
+        ``static_deflection_m``, ``daf`` ``(n_v, n_p)``; ``car_body_accel_peak_g``
+        ``(n_v,)`` (NaN for moving forces); ``success`` ``(n_v,)``; ``probes``;
+        and ``n_computed_chunks`` (chunks computed in this call), ``complete``.
+        Metrics of a speed whose run failed (``success`` false) are NaN.
+
+    Raises:
+        ValueError, TypeError: bad speeds, chunk size, or an ``out_dir`` holding
+            another sweep (or one to resume without ``resume``).
+
+    Warns:
+        ResolutionWarning: at the fastest speed (see :mod:`maglev_jax.solvers.resolution`).
+    """
+    from .montecarlo import _check_speeds
+    from ..solvers.resolution import check_resolution
+
+    solver = SolverConfig() if solver is None else solver
+    speeds = _check_speeds(speeds)
+    check_positive("tail_s", tail_s, allow_zero=True)
+    n_v = speeds.size
+    size = n_v if chunk_size is None else min(check_int("chunk_size", chunk_size, 1), n_v)
+    if max_chunks is not None:
+        max_chunks = check_int("max_chunks", max_chunks, 0)
+    # the checks of simulate, on concrete values, before anything is traced
+    from ..solvers.adaptive import _check_inputs, _check_types
+
+    _check_types(guideway, vehicle, irregularity, solver)
+    _check_inputs(float(np.max(speeds)), tail_s, probes, guideway)
+    check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s,
+                     irregularity=irregularity, stacklevel=2)
+
+    starts = list(range(0, n_v, size))
+    paths = [None] * len(starts)
+    if out_dir is not None:
+        from ..io.files import atomic_write_json, prepare_out_dir, run_metadata
+
+        out = prepare_out_dir(out_dir)
+        ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size,
+                 **(identity or {})}
+        ident = json.loads(json.dumps(ident))
+        meta_path = out / f"{prefix}_progress.json"
+        if meta_path.exists():
+            if not resume:
+                raise ValueError(f"--out {str(out)!r} already holds a sweep; pass --resume to continue it "
+                                 "or choose another directory")
+            if json.loads(meta_path.read_text()).get("identity") != ident:
+                raise ValueError(f"--out {str(out)!r} holds a different sweep (parameters, speeds or chunk size "
+                                 "differ); choose another directory")
+        else:
+            atomic_write_json(meta_path, {"identity": ident, "metadata": run_metadata(command="speed_sweep")})
+        paths = [out / f"{prefix}_c{k:04d}.npz" for k in range(len(starts))]
+    elif resume:
+        raise ValueError("resume needs an output directory (--out DIR)")
+
+    chunks, n_done = [], 0
+    for k, r0 in enumerate(starts):
+        part = speeds[r0:r0 + size]
+        path = paths[k]
+        if path is not None and path.exists():
+            with np.load(path) as z:
+                res = {f: z[f] for f in z.files if f != "metadata"}
+            if not np.array_equal(res["speeds"], part):
+                raise ValueError(f"chunk file {str(path)!r} holds other speeds; choose another directory")
+        elif max_chunks is not None and n_done >= max_chunks:
+            res = None
+        else:
+            res = _run_chunk(guideway, vehicle, part, size, tail_s, probes, irregularity, solver)
+            n_done += 1
+            if path is not None:
+                from ..io.files import atomic_savez
+
+                atomic_savez(path, **res)
+        chunks.append((part, res))
+    return _assemble(chunks, guideway, n_done)
+
+
+def _assemble(chunks, guideway, n_done):
+    """Concatenate chunk results; speeds not computed (``max_chunks``) are NaN and
+    ``success = False``; failed runs have NaN metrics."""
+    done = [r for _, r in chunks if r is not None]
+    n_p = done[0]["max_deflection_m"].shape[-1] if done else int(np.size(guideway.midspans()))
+    parts = {f: [] for f in _FIELDS}
+    for part, r in chunks:
+        if r is None:
+            r = {"max_deflection_m": np.full((part.size, n_p), np.nan),
+                 "static_deflection_m": np.full((part.size, n_p), np.nan),
+                 "car_body_accel_peak_g": np.full(part.size, np.nan), "success": np.zeros(part.size, bool)}
+        for f in _FIELDS:
+            parts[f].append(np.asarray(r[f]))
+    out = {f: np.concatenate(v) for f, v in parts.items()}
+    ok = out["success"].astype(bool)
+    mx, st, peak = (np.array(out[f], float) for f in _FIELDS[:3])
+    mx[~ok], st[~ok], peak[~ok] = np.nan, np.nan, np.nan
+    rigid = guideway.n_modes == 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        daf = np.full_like(mx, np.nan) if rigid else mx / st
+    return {
+        "speeds": np.concatenate([p for p, _ in chunks]),
+        "probes": np.asarray(done[0]["probes"]) if done else np.asarray(guideway.midspans()),
+        "max_deflection_m": mx,
+        "static_deflection_m": st,
+        "daf": daf,
+        "car_body_accel_peak_g": peak,
+        "success": ok,
+        "n_computed_chunks": n_done,
+        "complete": len(done) == len(chunks),
+    }
+
+
+def parse_speeds(text: str):
+    """``"25:150:5"`` (start:stop:step, stop included) or ``"25,50,80"`` → list of speeds.
+
+    Raises:
+        ValueError: naming ``--speeds`` for anything else, or non-positive speeds.
+    """
+    try:
+        if ":" in text:
+            parts = [float(v) for v in text.split(":")]
+            if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
+                raise ValueError
+            n = int(np.floor((parts[1] - parts[0]) / parts[2] + 1e-9)) + 1
+            speeds = [parts[0] + k * parts[2] for k in range(n)]
+        else:
+            speeds = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ValueError(f"--speeds must be start:stop:step or a comma-separated list in m/s, got {text!r}") from None
+    if not speeds or not all(0 < v < float("inf") for v in speeds):
+        raise ValueError(f"--speeds must list positive, finite speeds in m/s, got {text!r}")
+    return speeds
+
+
+def _cell(value) -> str:
+    """A table entry with 4 decimals; empty for NaN/inf (a failed run, or no car body)."""
+    v = float(value)
+    return f"{v:.4f}" if math.isfinite(v) else ""
+
+
+def sweep_table(results: dict, names, paper=None):
+    """Markdown and CSV tables of a sweep per span count.
+
+    Arguments:
+        results: ``{n_spans: speed_sweep(...)}``.
+        names: probe names per span count, ``{n_spans: ["span_1", ...]}``.
+        paper: optional ``{speed: (single, two, guideline)}`` (Table 3) shown beside ours.
+
+    Returns:
+        ``(markdown, csv)`` strings; a non-finite entry (failed run, no car body)
+        is left empty.
+    """
+    keys = sorted(results)
+    speeds = results[keys[0]]["speeds"]
+    head = ["speed_m_s"]
+    for n in keys:
+        for nm in names[n]:
+            head += [f"{n}span_{nm}_max_deflection_mm", f"{n}span_{nm}_daf"]
+        head.append(f"{n}span_car_body_accel_peak_g")
+    if paper:
+        head += ["paper_single_span_daf", "paper_two_span_daf", "german_guideline_daf"]
+    rows = []
+    for i, V in enumerate(speeds):
+        row = [f"{V:g}"]
+        for n in keys:
+            r = results[n]
+            for k in range(len(names[n])):
+                row += [_cell(1e3 * r['max_deflection_m'][i, k]), _cell(r['daf'][i, k])]
+            row.append(_cell(r['car_body_accel_peak_g'][i]))
+        if paper:
+            vals = paper.get(float(V))
+            row += [f"{v:.2f}" for v in vals] if vals else ["", "", ""]
+        rows.append(row)
+    csv = "\n".join(",".join(r) for r in [head, *rows]) + "\n"
+    md = "| " + " | ".join(head) + " |\n|" + "---|" * len(head) + "\n"
+    md += "\n".join("| " + " | ".join(r) + " |" for r in rows) + "\n"
+    return md, csv
