@@ -58,7 +58,8 @@ from .studies.optimize import (  # noqa: E402
     sensitivities,
     smooth_objective,
 )
-from .studies.montecarlo import MonteCarloResult, ProfileGenerator, run_metrics, run_study  # noqa: E402
+from .model.profiles import ProfileGenerator, realization_key, realization_keys  # noqa: E402
+from .studies.montecarlo import MonteCarloResult, run_metrics, run_study  # noqa: E402
 from .studies.sweep import speed_sweep  # noqa: E402
 from .model.spectra import FilterPSD, GermanPSD, PowerLaw, make_psd  # noqa: E402
 from .outputs.metrics import peak_abs, peaks_g, ride_index, ride_metrics, rms  # noqa: E402
@@ -85,7 +86,8 @@ __all__ = [
     "comfort",
     "Config", "CosineSum", "CoupledSystem", "DEFAULTS", "FilterPSD", "G", "GermanPSD", "HermiteProfile",
     "Irregularity", "LinearProfile", "MaglevCar", "ModalBeam", "MonteCarloResult", "MovingForces", "PowerLaw",
-    "ProfileGenerator", "ResolutionWarning", "Response", "RigidGuideway", "Smooth", "SolverConfig", "SolverError",
+    "ProfileGenerator", "realization_key", "realization_keys",
+    "ResolutionWarning", "Response", "RigidGuideway", "Smooth", "SolverConfig", "SolverError",
     "SprungMass",
     "Suspension", "TABLE1_GUIDEWAY", "TABLE2_VEHICLE", "TABLE4_BOUNDS", "TABLE5_INITIAL", "TABLE5_OPTIMIZED",
     "VehicleSystem", "body_accel_psd", "body_accel_rms", "body_accel_transfer", "check_resolution", "ensure_success",

@@ -17,6 +17,7 @@ import sys
 import time
 import warnings
 
+from .model.profiles import realization_key
 from .solvers.options import SolverError
 
 
@@ -157,7 +158,7 @@ def cmd_simulate(args) -> int:
     seed = None
     if cfg.rough:  # realization 0 of roughness.seed, the same profile as a Monte Carlo run's first
         seed = cfg.data["roughness"]["seed"]
-        profile = cfg.profile_generator()(jax.random.fold_in(jax.random.PRNGKey(seed), 0))
+        profile = cfg.profile_generator()(realization_key(seed, 0))
     check_resolution(guideway, vehicle, cfg.speed, solver=solver, tail_s=cfg.tail_s, irregularity=profile)
     run = jax.jit(lambda g, v, V, tail, prof: simulate(g, v, V, tail_s=tail, probes=cfg.probes, solver=solver,
                                                       irregularity=prof))

@@ -29,7 +29,7 @@ from hypothesis import strategies as st
 import maglev_jax as mj
 from maglev_jax.model.coupling import CoupledSystem
 from maglev_jax.model.guideway import AbstractGuideway
-from maglev_jax.studies.montecarlo import ProfileGenerator
+from maglev_jax.model.profiles import ProfileGenerator
 from maglev_jax.studies.pattern_search import pattern_search
 
 SETTINGS = settings(max_examples=8, deadline=None, derandomize=True,

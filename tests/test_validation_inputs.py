@@ -14,7 +14,8 @@ import pytest
 
 import maglev_jax as mj
 from maglev_jax.cli import main
-from maglev_jax.studies.montecarlo import ProfileGenerator, run_study
+from maglev_jax.model.profiles import ProfileGenerator
+from maglev_jax.studies.montecarlo import run_study
 from maglev_jax.studies.pattern_search import pattern_search
 
 E, I, M, L = 35.6841e9, 0.5432, 3470.9, 24.768

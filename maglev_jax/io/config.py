@@ -312,7 +312,7 @@ class Config:
     def profile_generator(self, max_speed: float | None = None):
         """A :class:`~maglev_jax.studies.montecarlo.ProfileGenerator` covering the window at
         speeds up to ``max_speed`` (default: ``simulation.speed``)."""
-        from ..studies.montecarlo import ProfileGenerator
+        from ..model.profiles import ProfileGenerator
 
         g, v = self.build()
         r = self.data["roughness"]

@@ -367,7 +367,8 @@ def render_report(rep: dict) -> str:
 
     lines += ["Sampling: the saved instants follow from the roughness band (`simulation.n_save` left out of a "
               "parameter file: 2001, raised to two per shortest wavelength over the window at the run's speed), so "
-              "every run of this report passes the resolution check (`maglev_jax.solvers.resolution`) without a warning.", ""]
+              "every run of this report passes the resolution check (`maglev_jax.solvers.resolution`) "
+              "without a warning.", ""]
     lines += ["## Figures", ""]
     lines += [f"- `{name}`: {cap}" for name, cap in rep["figures"].items()]
     for name, why in rep.get("figures_missing", {}).items():

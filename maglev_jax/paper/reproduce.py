@@ -42,6 +42,7 @@ import numpy as np
 
 from ..io.config import load_config
 from ..solvers.adaptive import ensure_success, simulate
+from ..model.profiles import realization_key, realization_keys
 from ..model.vehicle import G
 
 __all__ = ["ReproduceSettings", "FULL", "QUICK", "reproduce", "FIGURES"]
@@ -194,7 +195,7 @@ class _Runner:
             seed = cfg.data["roughness"]["seed"]
             ident = (repr(gen.psd), gen.x0, gen.length, gen.dx, gen.n_components, seed)
             if ident not in self._profiles:  # the same profile for every suspension: draw it once
-                self._profiles[ident] = gen(jax.random.fold_in(jax.random.PRNGKey(seed), 0))
+                self._profiles[ident] = gen(realization_key(seed, 0))
             profile = self._profiles[ident]
         from ..solvers.resolution import check_resolution
 
@@ -490,7 +491,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
     rough_cfg = runner.cfg(guideway__n_spans=2, simulation__speed=150.0, roughness__model="power-law")
     psd = rough_cfg.psd()
     gen = rough_cfg.profile_generator()
-    prof0 = gen(jax.random.fold_in(jax.random.PRNGKey(rough_cfg.data["roughness"]["seed"]), 0))
+    prof0 = gen(realization_key(rough_cfg.data["roughness"]["seed"], 0))
     xs = np.linspace(gen.x0, gen.x0 + gen.length, 4000)
     h0 = _np(prof0(jnp.asarray(xs))[0])
     total = float(g2.total_length())
@@ -501,7 +502,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, settings: Rep
 
     dx = float(psd.wavelength_min) / 10
     xp = np.arange(0.0, s.psd_length, dx)
-    keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(0), r))(jnp.arange(s.psd_realizations))
+    keys = realization_keys(0, s.psd_realizations)
     draw = jax.jit(lambda keys: jax.vmap(lambda k: sample_profile(spectral_profile(k, psd, length=s.psd_length), 0.0,
                                                                   s.psd_length, dx)(jnp.asarray(xp))[0])(keys))
     hp = _np(draw(keys))

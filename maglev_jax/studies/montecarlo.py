@@ -1,7 +1,7 @@
 """Monte Carlo roughness studies: speeds × realizations, chunked, resumable, sharded.
 
 Each run draws one guideway profile from a PSD (MODEL.md section 5) with a key
-``fold_in(PRNGKey(seed), r)`` for realization ``r`` (the same profile at every
+:func:`~maglev_jax.model.profiles.realization_key` ``(seed, r)`` for realization ``r`` (the same profile at every
 speed: common random numbers), simulates the crossing and keeps only per-run
 metrics. The profiles are samples of the Gaussian process of the PSD by default
 (complex Gaussian Fourier coefficients: Rayleigh amplitudes, uniform phases;
@@ -45,18 +45,17 @@ import math
 import time
 from pathlib import Path
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._checks import check_finite, check_int, check_positive
+from .._checks import check_int, check_positive
 from ..io.files import atomic_savez, atomic_write_text
-from ..model.irregularity import Smooth, filter_profile, sample_profile, spectral_profile
+from ..model.profiles import ProfileGenerator, realization_keys
 from ..outputs.metrics import ride_metrics
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.spectra import FilterPSD
-from ..model.vehicle import G, assemble
+from ..model.vehicle import G
 
 __all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "summarize", "METRICS", "ENGINES",
            "fast_chunk_runner"]
@@ -65,76 +64,6 @@ ENGINES = ("fast", "diffrax")
 
 METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_g", "ride_index")
 FORMAT_VERSION = 1
-
-
-class ProfileGenerator(eqx.Module):
-    """Draws guideway profiles over a fixed stretch of track.
-
-    The profile is built as a sum of cosines (spectral representation,
-    :func:`~maglev_jax.model.irregularity.spectral_profile`) and, for speed, sampled on
-    a grid of spacing ``dx`` with its exact slope and interpolated by cubic
-    Hermite polynomials; the first-order filter model uses its exact (Gaussian)
-    discretisation instead, whatever ``amplitudes`` says. ``psd = None`` gives a
-    smooth guideway. The fast engine draws its periodic profiles with the same
-    ``amplitudes`` (:func:`fast_chunk_runner`).
-
-    Fields:
-        psd: a :mod:`~maglev_jax.model.spectra` model, or ``None``.
-        x0, length: stretch of track covered (m); static.
-        dx: grid spacing (m); static.
-        n_components: cosines in the spectral representation; static.
-        amplitudes: ``"gaussian"`` (default: random Rayleigh amplitudes, every
-            profile a sample of the Gaussian process) or ``"fixed"`` (each bin's
-            exact power, random phases only); static.
-    """
-
-    psd: object
-    x0: float = eqx.field(static=True)
-    length: float = eqx.field(static=True)
-    dx: float = eqx.field(static=True)
-    n_components: int = eqx.field(static=True)
-    amplitudes: str = eqx.field(static=True, default="gaussian")
-
-    def __check_init__(self):
-        from ..model.irregularity import _check_amplitudes
-        from ..model.spectra import PSD
-
-        if self.psd is not None and not isinstance(self.psd, PSD):
-            raise TypeError(f"generator.psd must be a maglev_jax.model.spectra PSD or None, got {type(self.psd).__name__}")
-        check_finite("generator.x0", self.x0)
-        check_positive("generator.length", self.length)
-        check_positive("generator.dx", self.dx)
-        check_int("generator.n_components", self.n_components, 1)
-        _check_amplitudes(self.amplitudes)
-
-    def __call__(self, key):
-        """The profile (an :class:`~maglev_jax.model.irregularity.Irregularity`) for ``key``."""
-        if self.psd is None:
-            return Smooth()
-        if isinstance(self.psd, FilterPSD):
-            return filter_profile(key, self.psd, self.x0, self.length, self.dx)
-        cos = spectral_profile(key, self.psd, n_components=self.n_components, length=self.length,
-                               amplitudes=self.amplitudes)
-        return sample_profile(cos, self.x0, self.length, self.dx, wavelength_min=self.psd.wavelength_min)
-
-    @staticmethod
-    def covering(psd, guideway, vehicle, max_speed, tail_s, dx=None, n_components=None, amplitudes="gaussian"):
-        """A generator whose stretch covers every contact over the whole window at
-        speeds up to ``max_speed`` (m/s)."""
-        check_positive("max_speed", max_speed)
-        check_positive("tail_s", tail_s, allow_zero=True)
-        sys = assemble(vehicle)
-        d_max = float(np.max(np.asarray(sys.offsets)))
-        x0 = -d_max - 1.0
-        length = float(guideway.total_length()) + 2 * d_max + float(max_speed) * float(tail_s) + 2.0
-        if psd is None:
-            return ProfileGenerator(None, x0, length, 1.0, 1, amplitudes)
-        lam_min = float(psd.wavelength_min)
-        dx = lam_min / 10.0 if dx is None else float(dx)
-        if n_components is None:
-            om_min, om_max = (float(v) for v in psd.band())
-            n_components = max(64, int(math.ceil((om_max - om_min) * 2 * length / (2 * np.pi))))
-        return ProfileGenerator(psd, x0, length, dx, int(n_components), amplitudes)
 
 
 def run_metrics(guideway, vehicle, speed, key, generator: ProfileGenerator, *, tail_s=0.5,
@@ -346,7 +275,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
         speeds: speeds (m/s).
         n_realizations: profiles per speed.
         generator: a :class:`ProfileGenerator` covering the fastest run.
-        seed: realization ``r`` uses ``fold_in(PRNGKey(seed), r)``.
+        seed: realization ``r`` uses ``realization_key(seed, r)``.
         tail_s, probes, solver: as :func:`~maglev_jax.solvers.adaptive.simulate`.
         chunk_size: runs per chunk (one speed per chunk).
         out_dir: where chunks are written; required for ``resume``.
@@ -417,7 +346,6 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     elif resume:
         raise ValueError("resume needs an output directory (--out DIR)")
 
-    base = jax.random.PRNGKey(int(seed))
     fn = lambda V, k: run_metrics(guideway, vehicle, V, k, generator, tail_s=tail_s, probes=probes,  # noqa: E731
                                   solver=solver, histories=histories)
     batched = _batched(fn, n_dev) if engine == "diffrax" else None
@@ -444,7 +372,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
                 break
             idx = np.arange(r0, min(r0 + chunk_size, n_realizations))
             pad = np.concatenate([idx, np.full(chunk_size - idx.size, idx[-1])])
-            keys = jax.vmap(lambda r: jax.random.fold_in(base, r))(jnp.asarray(pad))
+            keys = realization_keys(seed, pad)
             if engine == "fast":
                 if s not in fast_runners:
                     fast_runners[s] = fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator, tail_s=tail_s,

@@ -57,6 +57,7 @@ from ..outputs.metrics import rms, ride_index
 from .pattern_search import pattern_search
 from ..model.presets import TABLE4_BOUNDS, TABLE5_OPTIMIZED
 from ..solvers.adaptive import SolverConfig, SolverError, simulate
+from ..model.profiles import realization_key, realization_keys
 from ..model.vehicle import Suspension
 
 __all__ = [
@@ -327,7 +328,7 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
 def _profiles(config, realizations, seed):
     """The ``K`` profiles of realizations ``0..K-1`` of ``seed`` (Monte Carlo's keys)."""
     gen = config.profile_generator()
-    keys = jax.vmap(lambda k: jax.random.fold_in(jax.random.PRNGKey(seed), k))(jnp.arange(realizations))
+    keys = realization_keys(seed, realizations)
     return jax.vmap(gen)(keys)
 
 
@@ -961,7 +962,7 @@ def resimulate(result: OptimizationResult, which: str = "final"):
     g, car = cfg.build()
     profile = None
     if result.objective == "rough":
-        profile = cfg.profile_generator()(jax.random.fold_in(jax.random.PRNGKey(result.seed), 0))
+        profile = cfg.profile_generator()(realization_key(result.seed, 0))
     probes = None if cfg.probes is None else jnp.asarray(cfg.probes)
     r = _simulate_jit(g, car, jnp.asarray(cfg.speed), jnp.asarray(cfg.tail_s), profile, probes,
                       result.solver or cfg.solver())

@@ -36,7 +36,7 @@ from . import reference
 from ..io.config import Config
 from ..model.coupling import CoupledSystem
 from ..outputs.metrics import ride_index, rms
-from ..studies.montecarlo import ProfileGenerator
+from ..model.profiles import ProfileGenerator, realization_key, realization_keys
 from ..solvers.adaptive import SolverConfig, simulate
 
 __all__ = ["run_benchmark", "print_table"]
@@ -200,7 +200,7 @@ def _batched(quick, log, solver_kw=None, label="f64", ref_peak=None):
 
     sizes = [1, 16] if quick else [1, 16, 64]
     rows = []
-    keys_all = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(0), r))(jnp.arange(max(sizes)))
+    keys_all = realization_keys(0, max(sizes))
     for n in sizes:
         f = jax.jit(jax.vmap(lambda k: one(k, solver)))
         keys = keys_all[:n]
@@ -321,7 +321,7 @@ def _fast_batched(quick, log, sizes=None):
     run, info = runner(g, car, cfg.speed, gen, tail_s=cfg.tail_s)
     maps_s = time.perf_counter() - t
     sizes = sizes or ([1, 64, 256] if quick else [1, 16, 64, 256, 1024, 4096])
-    keys_all = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(0), r))(jnp.arange(max(sizes)))
+    keys_all = realization_keys(0, max(sizes))
     rows = []
     for n in sizes:
         keys = keys_all[:n]
@@ -406,7 +406,7 @@ def _fast_section(quick, log, baseline_s):
     res["maps_s"] = maps_s
     res["info"] = info
     # accuracy: realization 0 against a tight adaptive solution on the same profile
-    k0 = jax.random.fold_in(jax.random.PRNGKey(0), 0)
+    k0 = realization_key(0, 0)
     plan_mc = step_plan(g, car, info["dx_m"] * (1 + 1e-12), tail_s=tail, max_speed=V)
     n_fft = 1 << int(np.ceil(np.log2(plan_mc.n_steps + int(round(float(np.max(plan_mc.offsets)) / plan_mc.uniform_h))
                                       + 2)))
@@ -483,7 +483,7 @@ def _fast_section(quick, log, baseline_s):
 
 def _fast_scaling(quick, log):
     from ..solvers.engine import run_fast, step_plan
-    from ..studies.montecarlo import ProfileGenerator, fast_chunk_runner
+    from ..studies.montecarlo import fast_chunk_runner
 
     cases = ([("modes", m, {"guideway": {"n_modes": m}}) for m in (5, 10, 20, 30, 40)]
              + [("spans", n, {"guideway": {"n_spans": n}}) for n in (1, 2, 4, 8)]

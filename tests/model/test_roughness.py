@@ -24,7 +24,7 @@ from maglev_jax.model.irregularity import (
     sample_profile,
     spectral_profile,
 )
-from maglev_jax.studies.montecarlo import ProfileGenerator
+from maglev_jax.model.profiles import ProfileGenerator
 from maglev_jax.io.plots import plot_profile_psd
 from maglev_jax.model.spectra import (
     DEFAULT_ROUGHNESS,

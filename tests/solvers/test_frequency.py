@@ -8,7 +8,7 @@ import scipy.signal
 
 import maglev_jax as mj
 from maglev_jax.solvers.frequency import body_accel_psd, body_accel_rms, body_accel_transfer
-from maglev_jax.studies.montecarlo import ProfileGenerator
+from maglev_jax.model.profiles import ProfileGenerator
 
 V = 100.0
 
