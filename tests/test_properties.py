@@ -30,7 +30,7 @@ import maglev_jax as mj
 from maglev_jax.model.coupling import CoupledSystem
 from maglev_jax.model.guideway import AbstractGuideway
 from maglev_jax.model.profiles import ProfileGenerator
-from maglev_jax.studies.pattern_search import pattern_search
+from maglev_jax.studies.optimize import pattern_search
 
 SETTINGS = settings(max_examples=8, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -169,7 +169,8 @@ def energy(sys, state):
     q, qd, Y, Yd = state
     g, v = sys.guideway, sys.vehicle
     beam = 0.5 * jnp.sum(g.modal_masses() * (qd**2 + g.frequencies() ** 2 * q**2))
-    return beam + 0.5 * Yd @ v.M @ Yd + 0.5 * Y @ v.K @ Y
+    M, _, K = v.rigid_track_matrices()
+    return beam + 0.5 * Yd @ M @ Yd + 0.5 * Y @ K @ Y
 
 
 @jax.jit

@@ -2,7 +2,9 @@ r"""Coupling of guideway and vehicle (MODEL.md section 4).
 
 Contact ``i`` sits at ``x_i(t) = V t − d_i``. With ``y_i = Σ φ_k(x_i) q_k`` and
 the *total* time derivative ``ẏ_i = Σ φ_k(x_i) q̇_k + V Σ φ_k'(x_i) q_k``, the
-primary (magnet) force is
+primary (magnet) force is the levitation law (:mod:`maglev_jax.model.levitation`)
+of the air-gap variation ``e_i = z_i − y_i − s_i``, its rate and ``ż_i``; for the
+paper's linear law
 
     F_i = k_p (z_i − y_i − s_i) + c_p (ż_i − ẏ_i − ṡ_i),
 
@@ -28,6 +30,7 @@ import numpy as np
 
 from .guideway import AbstractGuideway
 from .irregularity import Irregularity, Smooth
+from .levitation import require_linear
 from .vehicle import VehicleSystem, assemble
 
 __all__ = ["CoupledSystem", "State", "accel_rows"]
@@ -50,6 +53,8 @@ class CoupledSystem(eqx.Module):
     speed: jax.Array
     irregularity: Irregularity
     mass_inverse: jax.Array
+    damping_matrix: jax.Array
+    stiffness_matrix: jax.Array
 
     def __init__(self, guideway, vehicle, speed, irregularity=None):
         self.guideway = guideway
@@ -58,6 +63,9 @@ class CoupledSystem(eqx.Module):
         self.irregularity = Smooth() if irregularity is None else irregularity
         M = self.vehicle.M
         self.mass_inverse = jnp.linalg.inv(M) if M.shape[0] else M
+        # a linear law's k_p, c_p sit in the matrices (the paper's eqs. 32-34), its u in eq. (35)
+        _, self.damping_matrix, self.stiffness_matrix = (self.vehicle.rigid_track_matrices() if self.vehicle.is_linear
+                                                         else (M, self.vehicle.C, self.vehicle.K))
 
     # -- bookkeeping -------------------------------------------------------
     @property
@@ -112,13 +120,15 @@ class CoupledSystem(eqx.Module):
         return phi, y, yd, h, self.speed * dh
 
     def primary_force(self, state, y, yd, s, sd):
-        """``F_i = k_p (z_i − y_i − s_i) + c_p (ż_i − ẏ_i − ṡ_i)`` (0 for moving forces)."""
+        """The levitation law at each contact, ``F_i(e_i, ė_i, ż_i)`` with
+        ``e_i = z_i − y_i − s_i`` (0 for moving forces)."""
         _, _, Y, Yd = state
         veh = self.vehicle
         if not veh.has_dofs:
             return jnp.zeros_like(y)
         idx = np.asarray(veh.contact_dof)
-        return veh.kp * (Y[idx] - y - s) + veh.cp * (Yd[idx] - yd - sd)
+        z, zd = Y[idx], Yd[idx]
+        return veh.levitation.force(z - y - s, zd - yd - sd, zd)
 
     def accelerations(self, t, state, on=None):
         """Modal and vehicle accelerations, and the contact quantities behind them.
@@ -138,8 +148,12 @@ class CoupledSystem(eqx.Module):
         qdd = (phi.T @ (veh.weights + F)) / g.modal_masses() - 2.0 * g.damping_ratios() * omega * qd - omega**2 * q
         if veh.has_dofs:
             idx = np.asarray(veh.contact_dof)
-            u = veh.kp * (y + s) + veh.cp * (yd + sd)  # eq. (35)
-            rhs = jnp.zeros(veh.n_dof).at[idx].add(u) - veh.C @ Yd - veh.K @ Y
+            if veh.is_linear:  # −B F = B u − B diag(k_p, c_p) Bᵀ (Y, Ẏ), u of eq. (35)
+                k, c = veh.levitation.linear_coefficients()
+                u = k * (y + s) + c * (yd + sd)
+            else:  # M Ÿ + C Ẏ + K Y = −B F
+                u = -F
+            rhs = jnp.zeros(veh.n_dof).at[idx].add(u) - self.damping_matrix @ Yd - self.stiffness_matrix @ Y
             Ydd = self.mass_inverse @ rhs
         else:
             Ydd = jnp.zeros(0)
@@ -160,7 +174,11 @@ def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
     The state is ``z = (q, q̇, Y, Ẏ)``; the rows of ``q`` and ``Y`` are the identity
     on ``q̇`` and ``Ẏ``, the others are ``(q̈, Ÿ) = A_acc z + b_acc + G_acc r`` with
     ``r = (h(x_i), h'(x_i))_i``. :meth:`CoupledSystem.accelerations` evaluates them
-    directly; tests/test_coupled.py checks that both agree.
+    directly; tests/model/test_coupled.py checks that both agree. Only for a linear
+    levitation law (its coefficients ``k_p``, ``c_p``).
+
+    Raises:
+        NonlinearVehicleError: for a vehicle with a nonlinear levitation law.
 
     Returns:
         ``(A_acc, b_acc, G_acc)``: ``(n + n_v, N)``, ``(n + n_v,)``, ``(n + n_v, 2 n_c)``.
@@ -177,7 +195,8 @@ def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
     Gq = jnp.zeros((n, 2 * nc))
     if not veh.has_dofs:
         return Aq, bq, Gq
-    kp, cp = veh.kp, veh.cp
+    kp, cp = require_linear(veh, "the linear coupled rows (fast engine)", "the adaptive solver (maglev_jax.simulate)"
+                            ).levitation.linear_coefficients()
     E = veh.input_matrix()  # (nv, nc)
     z_nc = jnp.zeros((nc, nv))
     Jy = jnp.concatenate([phi, jnp.zeros((nc, n)), z_nc, z_nc], 1)  # y_i
@@ -188,9 +207,8 @@ def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
     Fz = kp[:, None] * (JY - Jy) + cp[:, None] * (JYd - Jyd)  # F_i = Fz z + Fr r
     Fr = jnp.concatenate([-jnp.diag(kp), -V * jnp.diag(cp)], 1)
     Minv = jnp.linalg.inv(veh.M)
-    Uz = kp[:, None] * Jy + cp[:, None] * Jyd  # u_i = Uz z − Fr r   (eq. 35)
     Aq = Aq + inv_m[:, None] * (phi.T @ Fz)
     Gq = inv_m[:, None] * (phi.T @ Fr)
-    AY = Minv @ (E @ Uz) - jnp.concatenate([jnp.zeros((nv, 2 * n)), Minv @ veh.K, Minv @ veh.C], 1)
+    AY = -Minv @ (E @ Fz) - jnp.concatenate([jnp.zeros((nv, 2 * n)), Minv @ veh.K, Minv @ veh.C], 1)  # −B F
     GY = -Minv @ (E @ Fr)
     return (jnp.concatenate([Aq, AY]), jnp.concatenate([bq, jnp.zeros(nv)]), jnp.concatenate([Gq, GY]))

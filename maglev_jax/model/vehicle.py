@@ -1,15 +1,20 @@
 r"""Vehicle block (MODEL.md section 3).
 
-Every vehicle is a linear mechanical system
+Every vehicle is a mechanical system
 
-    M Ÿ + C Ẏ + K Y = B u,    u_i = k_p,i (y_i + s_i) + c_p,i (ẏ_i + ṡ_i),
+    M Ÿ + C Ẏ + K Y = −B F,    F_i = levitation law of (e_i, ė_i, ż_i),
 
 attached to the guideway at contacts ``i`` (``B`` maps contact ``i`` to the DOF
-it acts on). ``M``, ``C``, ``K`` include the primary (magnet) suspension on the
-contact DOFs, exactly as the paper's eqs. (32)–(34); ``u`` is its force vector
-(35). Vertical displacements are positive downward and measured from static
+it acts on; ``e_i = z_i − y_i − s_i`` is the air-gap variation). ``M``, ``C``,
+``K`` are the vehicle's own inertia and secondary suspension; the levitation
+(primary) force law lives in one place, :mod:`maglev_jax.model.levitation`. With
+the paper's linear law ``F_i = k_p,i e_i + c_p,i ė_i`` this is exactly the paper's
+``M Ÿ + C_p Ẏ + K_p Y = u``, ``u_i = k_p,i (y_i + s_i) + c_p,i (ẏ_i + ṡ_i)``
+(eqs. 32–35; :meth:`VehicleSystem.rigid_track_matrices` gives ``C_p``, ``K_p``).
+Vertical displacements are positive downward and measured from static
 equilibrium, so no gravity term appears; the static weight ``W_i`` per contact
-is applied to the guideway by the coupling.
+is applied to the guideway by the coupling. A vehicle is linear when its
+levitation law is (:attr:`VehicleSystem.is_linear`).
 
 Models:
 
@@ -30,6 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._checks import _as_array, check_int, check_positive, is_concrete
+from .levitation import AbstractLevitation, LinearPrimary, require_linear, zero_law
 
 __all__ = [
     "G",
@@ -58,6 +64,13 @@ def _check_gap_rate(value):
         raise ValueError(f"gap_rate must be one of {', '.join(GAP_RATES)}, got {value!r}")
     return value
 
+def _check_law(law):
+    if law is not None and not isinstance(law, AbstractLevitation):
+        raise TypeError(f"vehicle.levitation must be a maglev_jax.model.levitation.AbstractLevitation or None, "
+                        f"got {type(law).__name__}")
+    return law
+
+
 FRAME_LEVER_ARMS = (3.0 / 8.0, 1.0 / 8.0, -1.0 / 8.0, -3.0 / 8.0)
 """Frame positions ``l_i / L_v`` ahead of the car's centre of gravity (frame 1 first)."""
 
@@ -66,10 +79,14 @@ class VehicleSystem(eqx.Module):
     """A vehicle assembled for the coupling.
 
     Fields:
-        M, C, K: mass, damping and stiffness matrices, ``(n_dof, n_dof)``.
+        M, C, K: mass, damping and stiffness matrices of the vehicle itself,
+            ``(n_dof, n_dof)``: inertia and secondary suspension, *without* the
+            levitation law (which acts between a contact DOF and the guideway;
+            :meth:`rigid_track_matrices` adds a linear law's coefficients).
         offsets: distance of each contact behind the front contact (m), ``(n_c,)``.
         weights: static load of each contact on the guideway (N), ``(n_c,)``.
-        kp, cp: primary stiffness and damping at each contact, ``(n_c,)``.
+        levitation: the levitation (primary) force law of the contacts, an
+            :class:`~maglev_jax.model.levitation.AbstractLevitation` (one value per contact).
         contact_dof: static index of the DOF each contact acts on (empty for
             moving forces).
         body_dof, pitch_dof: static indices of the body heave / pitch DOFs
@@ -86,8 +103,7 @@ class VehicleSystem(eqx.Module):
     K: jax.Array
     offsets: jax.Array
     weights: jax.Array
-    kp: jax.Array
-    cp: jax.Array
+    levitation: AbstractLevitation
     body_length: jax.Array
     lever_arms: jax.Array
     contact_dof: tuple[int, ...] = eqx.field(static=True)
@@ -103,6 +119,35 @@ class VehicleSystem(eqx.Module):
     @property
     def n_dof(self) -> int:
         return self.M.shape[0]
+
+    @property
+    def is_linear(self) -> bool:
+        """Whether the levitation law is linear (the vehicle is then linear in its state)."""
+        return bool(self.levitation.is_linear)
+
+    @property
+    def kp(self) -> jax.Array:
+        """A linear law's stiffness per contact (N/m)."""
+        return self.levitation.linear_coefficients()[0]
+
+    @property
+    def cp(self) -> jax.Array:
+        """A linear law's damping per contact (N s/m)."""
+        return self.levitation.linear_coefficients()[1]
+
+    def rigid_track_matrices(self):
+        """``(M, C, K)`` of the vehicle on a rigid, smooth guideway: the vehicle's
+        own matrices with a linear law's ``c_p``, ``k_p`` on the contact DOFs'
+        diagonal (the paper's eqs. 32–34).
+
+        Raises:
+            NonlinearVehicleError: for a nonlinear levitation law.
+        """
+        k, c = self.levitation.linear_coefficients()
+        if not self.has_dofs:
+            return self.M, self.C, self.K
+        idx = np.asarray(self.contact_dof)
+        return self.M, self.C.at[idx, idx].add(c), self.K.at[idx, idx].add(k)
 
     @property
     def n_contacts(self) -> int:
@@ -157,7 +202,7 @@ class MovingForces(eqx.Module):
         n = self.loads.shape[0]
         return VehicleSystem(
             M=z, C=z, K=z, offsets=self.offsets, weights=self.loads,
-            kp=jnp.zeros(n), cp=jnp.zeros(n), body_length=jnp.zeros(0), lever_arms=jnp.zeros((0, 1)),
+            levitation=zero_law(n), body_length=jnp.zeros(0), lever_arms=jnp.zeros((0, 1)),
             contact_dof=(), body_dof=(), pitch_dof=(),
         )
 
@@ -171,24 +216,30 @@ class SprungMass(eqx.Module):
     Fields:
         mass (kg), stiffness (N/m), damping (N s/m, >= 0).
         gap_rate: static, ``"total"`` (default) or ``"partial"`` (:data:`GAP_RATES`).
+        levitation: optional force law replacing the spring–damper ``(k, c)``
+            (an :class:`~maglev_jax.model.levitation.AbstractLevitation` for one contact).
     """
 
     mass: jax.Array
     stiffness: jax.Array
     damping: jax.Array
     gap_rate: str = eqx.field(static=True, default="total")
+    levitation: AbstractLevitation | None = None
 
     def __check_init__(self):
         _check_gap_rate(self.gap_rate)
         check_positive("vehicle.mass", self.mass)
         check_positive("vehicle.stiffness", self.stiffness)
         check_positive("vehicle.damping", self.damping, allow_zero=True)
+        _check_law(self.levitation)
 
     def assemble(self) -> VehicleSystem:
         m, k, c = (jnp.asarray(v, float) for v in (self.mass, self.stiffness, self.damping))
+        law = LinearPrimary(k.reshape(1), c.reshape(1)) if self.levitation is None else self.levitation
+        z = jnp.zeros((1, 1))
         return VehicleSystem(
-            M=m.reshape(1, 1), C=c.reshape(1, 1), K=k.reshape(1, 1),
-            offsets=jnp.zeros(1), weights=(m * G).reshape(1), kp=k.reshape(1), cp=c.reshape(1),
+            M=m.reshape(1, 1), C=z, K=z,
+            offsets=jnp.zeros(1), weights=(m * G).reshape(1), levitation=law,
             body_length=jnp.zeros(1), lever_arms=jnp.zeros((1, 1)),
             contact_dof=(0,), body_dof=(0,), pitch_dof=(-1,), gap_rate=self.gap_rate,
         )
@@ -247,6 +298,10 @@ class MaglevCar(eqx.Module):
         n_cars: static number of cars.
         gap_rate: static, ``"total"`` (default: the total derivative of MODEL.md
             section 4) or ``"partial"`` (the paper's literal ``∂y/∂t``), see :data:`GAP_RATES`.
+        levitation: optional levitation law of the frames (an
+            :class:`~maglev_jax.model.levitation.AbstractLevitation`, one value per
+            frame); ``None`` (default) is the paper's linear primary
+            ``(k_p, c_p)`` of ``suspension``.
     """
 
     length: jax.Array
@@ -257,9 +312,10 @@ class MaglevCar(eqx.Module):
     car_spacing: jax.Array
     n_cars: int = eqx.field(static=True)
     gap_rate: str = eqx.field(static=True)
+    levitation: AbstractLevitation | None
 
     def __init__(self, length, car_mass, pitch_inertia, frame_mass_total, suspension, n_cars=1, car_spacing=None,
-                 gap_rate="total"):
+                 gap_rate="total", levitation=None):
         self.n_cars = check_int("vehicle.n_cars", n_cars, 1, 64)
         self.gap_rate = _check_gap_rate(gap_rate)
         for name, value in (("length", length), ("car_mass", car_mass), ("pitch_inertia", pitch_inertia),
@@ -286,6 +342,7 @@ class MaglevCar(eqx.Module):
         if not isinstance(suspension, Suspension):
             raise TypeError("suspension must be a maglev_jax.Suspension")
         suspension.per_frame(4 * self.n_cars)
+        self.levitation = _check_law(levitation)
 
     @property
     def n_frames(self) -> int:
@@ -295,7 +352,7 @@ class MaglevCar(eqx.Module):
         """``l_i`` (m) of the four frames ahead of the centre of gravity."""
         return jnp.asarray(FRAME_LEVER_ARMS) * self.length
 
-    def matrices(self):
+    def matrices(self, primary: bool = True):
         """Mass, damping and stiffness matrices (eqs. 32–34, generalised to one
         set of parameters per frame and to a train, block-diagonal per car).
 
@@ -303,6 +360,11 @@ class MaglevCar(eqx.Module):
         ``z_v + l_i θ_v``: with ``u_i = e_{f,i} − e_{z_v} − l_i e_{θ_v}`` it adds
         ``k_s,i u_i u_iᵀ`` to ``K`` and ``c_s,i u_i u_iᵀ`` to ``C``; the primary
         adds ``k_p,i``, ``c_p,i`` on the frame diagonal.
+
+        Arguments:
+            primary: include the suspension's linear primary (the paper's
+                matrices); ``False`` gives the vehicle's own matrices that
+                :meth:`assemble` uses beside the levitation law.
 
         Returns:
             ``(M, C, K)``, each ``(6 n_cars, 6 n_cars)``.
@@ -324,22 +386,27 @@ class MaglevCar(eqx.Module):
         u = jnp.asarray(U) + jnp.asarray(Ul) * jnp.tile(l, self.n_cars)[:, None]
         K = (u.T * ks) @ u
         C = (u.T * cs) @ u
-        fi = np.asarray(frame_idx)
-        K = K.at[fi, fi].add(kp)
-        C = C.at[fi, fi].add(cp)
+        if primary:
+            fi = np.asarray(frame_idx)
+            K = K.at[fi, fi].add(kp)
+            C = C.at[fi, fi].add(cp)
         diag = jnp.tile(jnp.stack([mf, mf, mf, mf, self.car_mass, self.pitch_inertia]), self.n_cars)
         return jnp.diag(diag), C, K
 
     def assemble(self) -> VehicleSystem:
-        M, C, K = self.matrices()
-        kp, cp, _, _ = self.suspension.per_frame(self.n_frames)
+        M, C, K = self.matrices(primary=False)
+        if self.levitation is None:
+            kp, cp, _, _ = self.suspension.per_frame(self.n_frames)
+            law = LinearPrimary(kp, cp)
+        else:
+            law = self.levitation
         j = jnp.repeat(jnp.arange(self.n_cars), 4)
         i = jnp.tile(jnp.arange(4), self.n_cars)
         offsets = j * self.car_spacing + i * self.length / 4.0
         W = (self.car_mass + self.frame_mass_total) * G / 4.0
         return VehicleSystem(
             M=M, C=C, K=K, offsets=offsets, weights=jnp.full((self.n_frames,), 1.0) * W,
-            kp=kp, cp=cp,
+            levitation=law,
             body_length=jnp.full((self.n_cars,), 1.0) * self.length,
             lever_arms=jnp.broadcast_to(self.lever_arms(), (self.n_cars, 4)),
             contact_dof=tuple(6 * jj + ii for jj in range(self.n_cars) for ii in range(4)),
@@ -368,10 +435,11 @@ def state_space(vehicle):
         ``(A, B, C, D)`` with ``A = [[0, I], [−M⁻¹K, −M⁻¹G]]``,
         ``B = [0; M⁻¹]``, ``C = I``, ``D = 0``.
     """
-    sys = assemble(vehicle)
+    sys = require_linear(assemble(vehicle), "the vehicle's state space", "the adaptive solver (maglev_jax.simulate)")
     n = sys.n_dof
-    Minv = jnp.linalg.inv(sys.M)
-    A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-Minv @ sys.K, -Minv @ sys.C]])
+    M, C, K = sys.rigid_track_matrices()
+    Minv = jnp.linalg.inv(M)
+    A = jnp.block([[jnp.zeros((n, n)), jnp.eye(n)], [-Minv @ K, -Minv @ C]])
     B = jnp.concatenate([jnp.zeros((n, n)), Minv], axis=0)
     C = jnp.eye(2 * n)
     D = jnp.zeros((2 * n, n))

@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..model.levitation import require_linear
 from ..model.vehicle import assemble
 
 __all__ = ["body_accel_transfer", "body_accel_psd", "body_accel_rms"]
@@ -34,16 +35,22 @@ def body_accel_transfer(vehicle, omega, speed, body: int = 0):
 
     Returns:
         Complex ``(n,)`` transfer function (m/s² per m).
+
+    Raises:
+        NonlinearVehicleError: for a vehicle with a nonlinear levitation law.
     """
-    sys = assemble(vehicle)
+    sys = require_linear(assemble(vehicle), "the frequency-domain transfer function",
+                         "the adaptive solver (maglev_jax.simulate) with a sampled profile")
+    M, C, K = sys.rigid_track_matrices()
+    kp, cp = sys.levitation.linear_coefficients()
     omega = jnp.asarray(omega, float)
     B = sys.input_matrix()
     out = np.zeros(sys.n_dof)
     out[sys.body_dof[body]] = 1.0
 
     def one(w):
-        Z = sys.K - w**2 * sys.M + 1j * w * sys.C
-        u = (sys.kp + 1j * w * sys.cp) * jnp.exp(-1j * w * sys.offsets / speed)
+        Z = K - w**2 * M + 1j * w * C
+        u = (kp + 1j * w * cp) * jnp.exp(-1j * w * sys.offsets / speed)
         Y = jnp.linalg.solve(Z, B @ u)
         return -(w**2) * (jnp.asarray(out) @ Y)
 

@@ -1,0 +1,119 @@
+r"""The levitation (primary) force law: the one place where the magnet meets the guideway.
+
+At contact ``i`` the law sees the air-gap variation and its rate (MODEL.md sections 4, 6)
+
+    e_i = z_i − y_i − s_i,        ė_i = ż_i − ẏ_i − ṡ_i,
+
+(``z_i`` the DOF the contact acts on, ``y_i`` the guideway deflection, ``s_i`` the
+irregularity; ``ẏ_i`` the total or the partial time derivative, see
+:data:`~maglev_jax.model.vehicle.GAP_RATES`) and the contact DOF's own velocity
+``ż_i``, and returns the force ``F_i`` over the static load: the guideway carries
+``W_i + F_i`` at ``x_i``, the vehicle feels ``−F_i`` at ``z_i``.
+
+The paper's law (:class:`LinearPrimary`) is the spring–damper
+
+    F_i = k_p,i e_i + c_p,i ė_i,
+
+linear in the state: the fast fixed-step engine, the frequency-domain transfer
+function and the rigid-track state space use its coefficients
+(:meth:`AbstractLevitation.linear_coefficients`). A nonlinear law (the
+electromagnet of MODEL.md section 8) declares ``is_linear = False``; those tools
+then refuse the vehicle (:func:`require_linear`) and the adaptive solver
+(:func:`~maglev_jax.solvers.adaptive.simulate`) integrates it.
+
+To add a law: subclass :class:`AbstractLevitation`, set ``is_linear`` and write
+:meth:`~AbstractLevitation.force` (and, for a linear law,
+:meth:`~AbstractLevitation.linear_coefficients`); pass it to a vehicle as
+``levitation=`` (see docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+__all__ = ["AbstractLevitation", "LinearPrimary", "NonlinearVehicleError", "require_linear"]
+
+
+class NonlinearVehicleError(ValueError):
+    """A tool that needs a linear vehicle (the fast engine, the frequency domain)
+    was given one with a nonlinear levitation law."""
+
+
+class AbstractLevitation(eqx.Module):
+    """Interface of a levitation (primary) force law, one value per contact.
+
+    Class attribute (declare it ``is_linear: ClassVar[bool] = ...`` in a subclass):
+        is_linear: whether :meth:`force` is linear in ``(gap, gap_rate, velocity)``
+            with constant coefficients (then :meth:`linear_coefficients` gives them).
+    """
+
+    is_linear: eqx.AbstractClassVar[bool]
+
+    @abc.abstractmethod
+    def force(self, gap, gap_rate, velocity):
+        """Force over the static load at each contact (N, positive: pulls the
+        guideway down and the vehicle up, MODEL.md's sign of ``F_i``).
+
+        Arguments:
+            gap: air-gap variation ``e_i = z_i − y_i − s_i`` (m), ``(n_c,)``.
+            gap_rate: its rate ``ė_i`` (m/s), ``(n_c,)``.
+            velocity: the contact DOF's absolute velocity ``ż_i`` (m/s), ``(n_c,)``.
+
+        Returns:
+            ``F_i`` (N), ``(n_c,)``.
+        """
+
+    def linear_coefficients(self):
+        """``(k, c)``: ``F = k e + c ė`` (N/m, N s/m), each ``(n_c,)``, for a linear law.
+
+        Raises:
+            NonlinearVehicleError: for a nonlinear law.
+        """
+        raise NonlinearVehicleError(f"{type(self).__name__} is a nonlinear levitation law: it has no constant "
+                                    "stiffness and damping")
+
+
+class LinearPrimary(AbstractLevitation):
+    """The paper's primary suspension: ``F_i = k_p,i e_i + c_p,i ė_i`` (MODEL.md section 4).
+
+    Fields:
+        stiffness: ``k_p`` per contact (N/m), ``(n_c,)``.
+        damping: ``c_p`` per contact (N s/m), ``(n_c,)``.
+    """
+
+    stiffness: jax.Array
+    damping: jax.Array
+    is_linear: ClassVar[bool] = True
+
+    def force(self, gap, gap_rate, velocity):
+        return self.stiffness * gap + self.damping * gap_rate
+
+    def linear_coefficients(self):
+        return self.stiffness, self.damping
+
+
+def require_linear(vehicle, what: str, alternative: str):
+    """Raise :class:`NonlinearVehicleError` unless the assembled vehicle's
+    levitation law is linear.
+
+    Arguments:
+        vehicle: an assembled :class:`~maglev_jax.model.vehicle.VehicleSystem`.
+        what: the tool that needs linearity (for the message).
+        alternative: what to use instead (for the message).
+    """
+    if not vehicle.is_linear:
+        raise NonlinearVehicleError(
+            f"{what} needs a linear vehicle, but its levitation law {type(vehicle.levitation).__name__} is "
+            f"nonlinear; use {alternative} instead")
+    return vehicle
+
+
+def zero_law(n: int) -> LinearPrimary:
+    """The law of contacts that carry no levitation DOF (moving forces): ``F = 0``."""
+    z = jnp.zeros(n)
+    return LinearPrimary(z, z)
