@@ -16,7 +16,7 @@ import maglev_jax as mj
 from maglev_jax.cli import main
 from maglev_jax.model.profiles import ProfileGenerator
 from maglev_jax.studies.montecarlo import run_study
-from maglev_jax.studies.pattern_search import pattern_search
+from maglev_jax.studies.optimize import pattern_search
 
 E, I, M, L = 35.6841e9, 0.5432, 3470.9, 24.768
 PSD = mj.PowerLaw(wavelength_min=1.0, wavelength_max=50.0, A=1e-6, w=2.0)

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from maglev_jax.studies.pattern_search import PatternSearchResult, pattern_search
+from maglev_jax.studies.optimize import PatternSearchResult, pattern_search
 
 
 def sphere(x):

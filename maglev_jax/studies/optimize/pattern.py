@@ -11,7 +11,7 @@ The search runs in variables normalised to the box,
 every coordinate whatever its physical units.
 
 >>> import numpy as np
->>> from maglev_jax.studies.pattern_search import pattern_search
+>>> from maglev_jax.studies.optimize import pattern_search
 >>> r = pattern_search(lambda x: float(np.sum((x - 0.3) ** 2)), [0.0, 0.0], [-1.0, -1.0], [1.0, 1.0])
 >>> np.allclose(r.x, 0.3, atol=1e-5)
 True
@@ -89,6 +89,127 @@ def _check_count(name: str, value, default: int) -> int:
     return int(value)
 
 
+@dataclasses.dataclass(frozen=True)
+class _Settings:
+    """The checked mesh factors, tolerances and budgets of one search."""
+
+    initial_mesh_size: float
+    expansion: float
+    contraction: float
+    mesh_tolerance: float
+    step_tolerance: float
+    function_tolerance: float
+    max_iterations: int
+    max_evaluations: int
+
+
+def _checked_box(fun, x0, lower, upper) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(x0, lower, upper)`` as float vectors, after the shape, callability, bound
+    order and start-point tests of :func:`pattern_search` (in that order)."""
+    lower = _as_vector("lower", lower)
+    upper = _as_vector("upper", upper)
+    x0 = _as_vector("x0", x0)
+    if lower.shape != upper.shape:
+        raise ValueError(f"lower and upper must have the same shape, got {lower.shape} and {upper.shape}")
+    if x0.shape != lower.shape:
+        raise ValueError(f"x0 must have the same shape as lower and upper, got {x0.shape} and {lower.shape}")
+    if not callable(fun):
+        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
+    bad = np.flatnonzero(~(lower < upper))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"lower must be strictly less than upper element-wise, got lower[{i}] = {lower[i]} "
+                         f">= upper[{i}] = {upper[i]}")
+    bad = np.flatnonzero(~((x0 >= lower) & (x0 <= upper)))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"x0 must lie inside [lower, upper], got x0[{i}] = {x0[i]} outside "
+                         f"[{lower[i]}, {upper[i]}]")
+    return x0, lower, upper
+
+
+def _checked_settings(n, initial_mesh_size, expansion, contraction, mesh_tolerance, step_tolerance,
+                      function_tolerance, max_iterations, max_evaluations, batch_fun) -> _Settings:
+    """The :class:`_Settings` of a search in ``n`` variables (budgets default to
+    ``100 n`` iterations and ``2000 n`` evaluations), after the factor, tolerance,
+    budget and ``batch_fun`` tests of :func:`pattern_search` (in that order)."""
+    initial_mesh_size = _check_positive("initial_mesh_size", initial_mesh_size)
+    expansion = _check_positive("expansion", expansion)
+    if expansion < 1.0:
+        raise ValueError(f"expansion must be >= 1, got {expansion}")
+    contraction = _check_positive("contraction", contraction)
+    if contraction >= 1.0:
+        raise ValueError(f"contraction must be < 1, got {contraction}")
+    mesh_tolerance = _check_positive("mesh_tolerance", mesh_tolerance)
+    step_tolerance = _check_positive("step_tolerance", step_tolerance)
+    function_tolerance = _check_positive("function_tolerance", function_tolerance)
+    max_iterations = _check_count("max_iterations", max_iterations, 100 * n)
+    max_evaluations = _check_count("max_evaluations", max_evaluations, 2000 * n)
+    if batch_fun is not None and not callable(batch_fun):
+        raise ValueError("batch_fun must be callable or None")
+    return _Settings(initial_mesh_size, expansion, contraction, mesh_tolerance, step_tolerance,
+                     function_tolerance, max_iterations, max_evaluations)
+
+
+def _stop_message(mesh: float, iteration: int, n_eval: int, s: _Settings) -> str:
+    """The message of the first budget or mesh test that stops the search before
+    a poll, in MATLAB's order; ``""`` to go on."""
+    if mesh < s.mesh_tolerance:
+        return f"mesh size {mesh:.3g} below mesh_tolerance {s.mesh_tolerance:.3g}"
+    if iteration >= s.max_iterations:
+        return f"maximum number of iterations ({s.max_iterations}) reached"
+    if n_eval >= s.max_evaluations:
+        return f"maximum number of function evaluations ({s.max_evaluations}) reached"
+    return ""
+
+
+def _poll(trial: np.ndarray, f: float, evaluate: Callable, batch: Callable | None, complete: bool):
+    """One poll of the feasible points ``trial`` (normalised units) around the
+    current point of value ``f``.
+
+    Returns:
+        ``(u_new, f_new, n)``: the accepted point (``None`` when none is strictly
+        lower than ``f``), its value (``f`` when none) and the evaluations spent.
+    """
+    if complete and len(trial):
+        if batch is not None:
+            values = np.asarray(batch(trial), dtype=float).reshape(-1)
+            if values.shape[0] != trial.shape[0]:
+                raise ValueError(f"batch_fun returned {values.shape[0]} values for {trial.shape[0]} points")
+        else:
+            values = np.array([evaluate(p) for p in trial])
+        best = int(np.argmin(np.where(np.isnan(values), np.inf, values)))
+        if values[best] < f:
+            return trial[best], float(values[best]), len(trial)
+        return None, f, len(trial)
+    n = 0
+    for p in trial:
+        value = evaluate(p)
+        n += 1
+        if value < f:
+            return p, value, n
+    return None, f, n
+
+
+def _update(u, f, u_new, f_new, mesh: float, s: _Settings):
+    """The point, value and mesh size after a poll, and the convergence test.
+
+    A successful poll (``u_new`` not ``None``) moves to ``u_new`` and multiplies
+    the mesh by ``expansion``; it has converged when the step
+    ``‖u_new − u‖₂ < step_tolerance`` and ``|f − f_new| < function_tolerance ·
+    max(1, |f_new|)``. An unsuccessful one multiplies the mesh by ``contraction``.
+
+    Returns:
+        ``(u, f, mesh, converged)``.
+    """
+    if u_new is None:
+        return u, f, mesh * s.contraction, False
+    step = float(np.linalg.norm(u_new - u))
+    df = abs(f - f_new)
+    converged = step < s.step_tolerance and df < s.function_tolerance * max(1.0, abs(f_new))
+    return u_new, f_new, mesh * s.expansion, converged
+
+
 def pattern_search(
     fun: Callable[[np.ndarray], float],
     x0,
@@ -163,41 +284,10 @@ def pattern_search(
             box, non-positive tolerances or factors, bad budgets, or a
             non-finite ``fun(x0)``; the message names the offending parameter.
     """
-    lower = _as_vector("lower", lower)
-    upper = _as_vector("upper", upper)
-    x0 = _as_vector("x0", x0)
-    if lower.shape != upper.shape:
-        raise ValueError(f"lower and upper must have the same shape, got {lower.shape} and {upper.shape}")
-    if x0.shape != lower.shape:
-        raise ValueError(f"x0 must have the same shape as lower and upper, got {x0.shape} and {lower.shape}")
-    if not callable(fun):
-        raise TypeError(f"fun must be callable, got {type(fun).__name__}")
-    bad = np.flatnonzero(~(lower < upper))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"lower must be strictly less than upper element-wise, got lower[{i}] = {lower[i]} "
-                         f">= upper[{i}] = {upper[i]}")
-    bad = np.flatnonzero(~((x0 >= lower) & (x0 <= upper)))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"x0 must lie inside [lower, upper], got x0[{i}] = {x0[i]} outside "
-                         f"[{lower[i]}, {upper[i]}]")
-    initial_mesh_size = _check_positive("initial_mesh_size", initial_mesh_size)
-    expansion = _check_positive("expansion", expansion)
-    if expansion < 1.0:
-        raise ValueError(f"expansion must be >= 1, got {expansion}")
-    contraction = _check_positive("contraction", contraction)
-    if contraction >= 1.0:
-        raise ValueError(f"contraction must be < 1, got {contraction}")
-    mesh_tolerance = _check_positive("mesh_tolerance", mesh_tolerance)
-    step_tolerance = _check_positive("step_tolerance", step_tolerance)
-    function_tolerance = _check_positive("function_tolerance", function_tolerance)
+    x0, lower, upper = _checked_box(fun, x0, lower, upper)
     n = x0.size
-    max_iterations = _check_count("max_iterations", max_iterations, 100 * n)
-    max_evaluations = _check_count("max_evaluations", max_evaluations, 2000 * n)
-    if batch_fun is not None and not callable(batch_fun):
-        raise ValueError("batch_fun must be callable or None")
-
+    s = _checked_settings(n, initial_mesh_size, expansion, contraction, mesh_tolerance, step_tolerance,
+                          function_tolerance, max_iterations, max_evaluations, batch_fun)
     width = upper - lower
 
     def to_x(u: np.ndarray) -> np.ndarray:
@@ -207,86 +297,34 @@ def pattern_search(
     def evaluate(u: np.ndarray) -> float:
         return float(np.asarray(fun(to_x(u))))
 
+    def record(entry: dict) -> None:
+        history.append(entry)
+        if callback is not None:
+            callback(entry)
+
+    batch = None if batch_fun is None else (lambda trial: batch_fun(to_x(trial)))
     directions = np.concatenate([np.eye(n), -np.eye(n)])
     u = np.clip((x0 - lower) / width, 0.0, 1.0)
     f = evaluate(u)
     if not np.isfinite(f):
         raise ValueError(f"fun(x0) must be finite, got {f}")
-    n_eval = 1
-    mesh = initial_mesh_size
-    iteration = 0
-    history = [
-        {"iteration": 0, "fun": f, "mesh_size": mesh, "x": to_x(u), "n_evaluations": n_eval, "success": False}
-    ]
-    if callback is not None:
-        callback(history[-1])
-    message = ""
-
-    while True:
-        if mesh < mesh_tolerance:
-            message = f"mesh size {mesh:.3g} below mesh_tolerance {mesh_tolerance:.3g}"
-            break
-        if iteration >= max_iterations:
-            message = f"maximum number of iterations ({max_iterations}) reached"
-            break
-        if n_eval >= max_evaluations:
-            message = f"maximum number of function evaluations ({max_evaluations}) reached"
-            break
-
+    n_eval, mesh, iteration, history = 1, s.initial_mesh_size, 0, []
+    record({"iteration": 0, "fun": f, "mesh_size": mesh, "x": to_x(u), "n_evaluations": n_eval, "success": False})
+    while not (message := _stop_message(mesh, iteration, n_eval, s)):
         iteration += 1
         trial = u + mesh * directions
         feasible = np.all((trial >= 0.0) & (trial <= 1.0), axis=1)
-        trial = trial[feasible][: max_evaluations - n_eval]
-
-        u_new, f_new = None, f
-        if complete_poll and len(trial):
-            if batch_fun is not None:
-                values = np.asarray(batch_fun(to_x(trial)), dtype=float).reshape(-1)
-                if values.shape[0] != trial.shape[0]:
-                    raise ValueError(f"batch_fun returned {values.shape[0]} values for {trial.shape[0]} points")
-            else:
-                values = np.array([evaluate(p) for p in trial])
-            n_eval += len(trial)
-            best = int(np.argmin(np.where(np.isnan(values), np.inf, values)))
-            if values[best] < f:
-                u_new, f_new = trial[best], float(values[best])
-        else:
-            for p in trial:
-                value = evaluate(p)
-                n_eval += 1
-                if value < f:
-                    u_new, f_new = p, value
-                    break
-
+        u_new, f_new, spent = _poll(trial[feasible][: s.max_evaluations - n_eval], f, evaluate, batch,
+                                    complete_poll)
+        n_eval += spent
         success = u_new is not None
-        converged = False
-        if success:
-            step = float(np.linalg.norm(u_new - u))
-            df = abs(f - f_new)
-            converged = step < step_tolerance and df < function_tolerance * max(1.0, abs(f_new))
-            u, f = u_new, f_new
-            mesh *= expansion
-        else:
-            mesh *= contraction
-        history.append(
-            {
-                "iteration": iteration,
-                "fun": f,
-                "mesh_size": mesh,
-                "x": to_x(u),
-                "n_evaluations": n_eval,
-                "success": success,
-            }
-        )
-        if callback is not None:
-            callback(history[-1])
+        u, f, mesh, converged = _update(u, f, u_new, f_new, mesh, s)
+        record({"iteration": iteration, "fun": f, "mesh_size": mesh, "x": to_x(u), "n_evaluations": n_eval,
+                "success": success})
         if converged:
-            message = (
-                f"step below step_tolerance {step_tolerance:.3g} and change in f below "
-                f"function_tolerance {function_tolerance:.3g}"
-            )
+            message = (f"step below step_tolerance {s.step_tolerance:.3g} and change in f below "
+                       f"function_tolerance {s.function_tolerance:.3g}")
             break
-
     return PatternSearchResult(
         x=to_x(u), fun=f, n_iterations=iteration, n_evaluations=n_eval, message=message, history=history
     )
