@@ -21,7 +21,9 @@ if os.environ.get("MAGLEV_JAX_X64", "1") != "0":
 
 from .io.config import DEFAULTS, Config, load_config  # noqa: E402
 from .model.coupling import CoupledSystem  # noqa: E402
+from .model.levitation import AbstractLevitation, LinearPrimary, NonlinearVehicleError  # noqa: E402
 from .model.guideway import (  # noqa: E402
+    AbstractGuideway,
     ModalBeam,
     RigidGuideway,
     make_guideway,
@@ -77,11 +79,14 @@ from .model.presets import (  # noqa: E402
 from .solvers.resolution import ResolutionWarning, check_resolution  # noqa: E402
 from .outputs.response import Response, grid_max, static_envelope  # noqa: E402
 from .solvers.adaptive import SolverConfig, SolverError, ensure_success, simulate, window  # noqa: E402
-from .model.vehicle import G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space  # noqa: E402
+from .model.vehicle import (  # noqa: E402
+    AbstractVehicle, G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space,
+)
 
 from ._version import __version__  # noqa: E402, F401
 
 __all__ = [
+    "AbstractGuideway", "AbstractLevitation", "AbstractVehicle", "LinearPrimary", "NonlinearVehicleError",
     "speed_sweep", "ride_metrics", "presets",
     "comfort",
     "Config", "CosineSum", "CoupledSystem", "DEFAULTS", "FilterPSD", "G", "GermanPSD", "HermiteProfile",

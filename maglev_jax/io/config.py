@@ -8,7 +8,8 @@ out-of-range values raise ``ValueError``/``TypeError`` naming the key.
 =================  ==========================================================
 section.key        meaning (default)
 =================  ==========================================================
-guideway.rigid     rigid track, no beam (false)
+guideway.type      "beam" | "rigid" | a registered type (maglev_jax.io.registry) ("beam")
+guideway.rigid     rigid track, no beam, same as type = "rigid" (false)
 guideway.n_spans   number of spans (2)
 guideway.span_length  m, one number or a list of n_spans (24.768)
 guideway.elastic_modulus  Pa (35.6841e9)
@@ -16,7 +17,7 @@ guideway.second_moment    m^4 (0.5432)
 guideway.mass_per_length  kg/m (3470.9)
 guideway.damping_ratio    modal damping ratio, [0, 1) (0.006)
 guideway.n_modes   beam modes kept, 1–200 (10)
-vehicle.type       "maglev-car" | "sprung-mass" | "moving-force"
+vehicle.type       "maglev-car" | "sprung-mass" | "moving-force" | a registered type
 vehicle.length, car_mass, pitch_inertia, frame_mass_total, n_cars, car_spacing
                    maglev car (Table 2; car_spacing defaults to length)
 vehicle.mass, stiffness, damping   sprung mass (Yang–Yau case)
@@ -57,12 +58,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import presets
 from .._checks import check_int, check_positive, check_range
-from ..model.guideway import make_guideway
-from ..solvers.options import SolverConfig
+from ..model import presets
+from ..model.coupling import CoupledSystem
 from ..model.irregularity import AMPLITUDES
-from ..model.vehicle import GAP_RATES, G, MaglevCar, MovingForces, SprungMass, Suspension
+from ..model.profiles import ProfileGenerator
+from ..model.spectra import make_psd
+from ..model.vehicle import GAP_RATES, G, Suspension
+from ..solvers.options import SolverConfig
+from ..solvers.resolution import SAVES_PER_WAVELENGTH
+from .registry import GUIDEWAY_TYPES, ROUGHNESS_MODELS, VEHICLE_TYPES, suspension_of
 
 __all__ = ["Config", "load_config", "DEFAULTS"]
 
@@ -70,6 +75,7 @@ _CAR_STATIC_LOAD = (presets.TABLE2_VEHICLE["car_mass"] + presets.TABLE2_VEHICLE[
 
 DEFAULTS = {
     "guideway": {
+        "type": "beam",
         "rigid": False,
         "n_spans": 2,
         "span_length": presets.TABLE1_GUIDEWAY["span_length"],
@@ -117,19 +123,14 @@ DEFAULTS = {
     },
 }
 
-_VEHICLE_KEYS = {
-    "maglev-car": {"length", "car_mass", "pitch_inertia", "frame_mass_total", "n_cars", "car_spacing"},
-    "sprung-mass": {"mass", "stiffness", "damping"},
-    "moving-force": {"loads", "offsets"},
-}
 _METHODS = ("tsit5", "dopri5", "dopri8")
 _GAP_RATES = GAP_RATES
 _AMPLITUDES = AMPLITUDES
 _INT_KEYS = {"guideway.n_spans", "guideway.n_modes", "vehicle.n_cars", "simulation.n_save", "simulation.max_steps",
              "roughness.n_components", "roughness.seed"}
 _BOOL_KEYS = {"guideway.rigid"}
-_STR_KEYS = {"vehicle.type", "simulation.method", "simulation.gap_rate", "roughness.model", "roughness.amplitudes"}
-_ROUGHNESS_MODELS = ("smooth", "power-law", "filter", "german-low", "german-high")
+_STR_KEYS = {"guideway.type", "vehicle.type", "simulation.method", "simulation.gap_rate", "roughness.model",
+             "roughness.amplitudes"}
 _LIST_KEYS = {"guideway.span_length", "vehicle.loads", "vehicle.offsets", "simulation.probes",
               "suspension.kp", "suspension.cp", "suspension.ks", "suspension.cs"}
 
@@ -206,14 +207,20 @@ class Config:
 
     def _validate(self):
         vtype = self.data["vehicle"]["type"]
-        if vtype not in _VEHICLE_KEYS:
-            raise ValueError(f"vehicle.type must be one of {', '.join(_VEHICLE_KEYS)}, got {vtype!r}")
+        if vtype not in VEHICLE_TYPES:
+            raise ValueError(f"vehicle.type must be one of {', '.join(VEHICLE_TYPES)}, got {vtype!r}")
+        gtype = self.data["guideway"]["type"]
+        if gtype not in GUIDEWAY_TYPES:
+            raise ValueError(f"guideway.type must be one of {', '.join(GUIDEWAY_TYPES)}, got {gtype!r}")
+        if self.data["guideway"]["rigid"] and gtype not in ("beam", "rigid"):
+            raise ValueError(f"guideway.rigid = true contradicts guideway.type = {gtype!r}; give one of them")
+        keys = VEHICLE_TYPES[vtype].keys
         for key in self.given:
             s, k = key.split(".")
-            if s == "vehicle" and k != "type" and k not in _VEHICLE_KEYS[vtype]:
+            if s == "vehicle" and k != "type" and k not in keys:
                 raise ValueError(f"vehicle.{k} does not apply to vehicle.type = {vtype!r}; "
-                                 f"allowed: {', '.join(sorted(_VEHICLE_KEYS[vtype]))}")
-            if s == "suspension" and vtype != "maglev-car":
+                                 f"allowed: {', '.join(sorted(keys))}")
+            if s == "suspension" and not VEHICLE_TYPES[vtype].uses_suspension:
                 raise ValueError(f"{key} applies only to vehicle.type = 'maglev-car', not {vtype!r}")
         sim = self.data["simulation"]
         if sim["method"] not in _METHODS:
@@ -225,8 +232,8 @@ class Config:
         if sim["gap_rate"] not in _GAP_RATES:
             raise ValueError(f"simulation.gap_rate must be one of {', '.join(_GAP_RATES)}, got {sim['gap_rate']!r}")
         rough = self.data["roughness"]
-        if rough["model"] not in _ROUGHNESS_MODELS:
-            raise ValueError(f"roughness.model must be one of {', '.join(_ROUGHNESS_MODELS)}, got {rough['model']!r}")
+        if rough["model"] not in ROUGHNESS_MODELS:
+            raise ValueError(f"roughness.model must be one of {', '.join(ROUGHNESS_MODELS)}, got {rough['model']!r}")
         if rough["n_components"] is not None:
             check_int("roughness.n_components", rough["n_components"], 1, 1_000_000)
         if rough["dx"] is not None:
@@ -266,28 +273,23 @@ class Config:
         p = self.data["simulation"]["probes"]
         return None if p is None else np.atleast_1d(np.asarray(p, float))
 
-    def guideway(self):
+    @property
+    def guideway_type(self) -> str:
+        """The registry name of the guideway (``guideway.rigid = true`` is ``"rigid"``)."""
         gw = self.data["guideway"]
-        return make_guideway(
-            n_spans=gw["n_spans"], span_length=gw["span_length"], elastic_modulus=gw["elastic_modulus"],
-            second_moment=gw["second_moment"], mass_per_length=gw["mass_per_length"],
-            damping_ratio=gw["damping_ratio"], n_modes=gw["n_modes"], rigid=gw["rigid"],
-        )
+        return "rigid" if gw["rigid"] else gw["type"]
+
+    def guideway(self):
+        """The guideway of ``[guideway]``, built by its registry entry."""
+        return GUIDEWAY_TYPES[self.guideway_type](self.data["guideway"])
 
     def suspension(self) -> Suspension:
-        s = self.data["suspension"]
-        return Suspension(**{k: np.asarray(s[k], float) for k in ("kp", "cp", "ks", "cs")})
+        return suspension_of(self.data["suspension"])
 
     def vehicle(self):
+        """The vehicle of ``[vehicle]``, built by its registry entry."""
         v = self.data["vehicle"]
-        if v["type"] == "maglev-car":
-            return MaglevCar(length=v["length"], car_mass=v["car_mass"], pitch_inertia=v["pitch_inertia"],
-                             frame_mass_total=v["frame_mass_total"], suspension=self.suspension(),
-                             n_cars=v["n_cars"], car_spacing=v["car_spacing"], gap_rate=self.gap_rate)
-        if v["type"] == "sprung-mass":
-            return SprungMass(mass=float(v["mass"]), stiffness=float(v["stiffness"]), damping=float(v["damping"]),
-                              gap_rate=self.gap_rate)
-        return MovingForces(loads=v["loads"], offsets=v["offsets"])
+        return VEHICLE_TYPES[v["type"]].build(v, self.suspension, self.gap_rate)
 
     @property
     def rough(self) -> bool:
@@ -297,8 +299,6 @@ class Config:
 
     def psd(self):
         """The roughness PSD of ``[roughness]`` (``None`` for model "smooth")."""
-        from ..model.spectra import make_psd
-
         r = self.data["roughness"]
         if r["model"] == "smooth":
             return None
@@ -312,8 +312,6 @@ class Config:
     def profile_generator(self, max_speed: float | None = None):
         """A :class:`~maglev_jax.studies.montecarlo.ProfileGenerator` covering the window at
         speeds up to ``max_speed`` (default: ``simulation.speed``)."""
-        from ..model.profiles import ProfileGenerator
-
         g, v = self.build()
         r = self.data["roughness"]
         return ProfileGenerator.covering(self.psd(), g, v, max_speed or self.speed, self.tail_s,
@@ -336,9 +334,6 @@ class Config:
         psd = self.psd()
         if psd is None:
             return int(s["n_save"])
-        from ..model.coupling import CoupledSystem
-        from ..solvers.resolution import SAVES_PER_WAVELENGTH
-
         V = float(max_speed or self.speed)
         g, v = self.build()
         t_end = float(CoupledSystem(g, v, V).crossing_time()) + self.tail_s
@@ -357,11 +352,11 @@ class Config:
         vtype = self.data["vehicle"]["type"]
         lines = []
         for section, values in self.data.items():
-            if section == "suspension" and vtype != "maglev-car":
+            if section == "suspension" and not VEHICLE_TYPES[vtype].uses_suspension:
                 continue
             lines.append(f"[{section}]")
             for k, v in values.items():
-                if v is None or (section == "vehicle" and k != "type" and k not in _VEHICLE_KEYS[vtype]):
+                if v is None or (section == "vehicle" and k != "type" and k not in VEHICLE_TYPES[vtype].keys):
                     continue
                 if isinstance(v, bool):
                     lines.append(f"{k} = {'true' if v else 'false'}")

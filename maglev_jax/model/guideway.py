@@ -32,6 +32,7 @@ Off the guideway (``x < 0`` or ``x >`` total length) ``φ = 0``.
 
 from __future__ import annotations
 
+import abc
 import functools
 
 import equinox as eqx
@@ -245,12 +246,58 @@ def simple_beam_influence(x, a, length, EI):
 
 
 class AbstractGuideway(eqx.Module):
-    """Interface every guideway offers to the coupling."""
+    """Interface every guideway offers to the coupling and the solvers (MODEL.md section 2).
 
-    # concrete subclasses define the static fields ``n_spans`` and ``n_modes``
+    A guideway is a set of ``n_modes`` modal coordinates ``q_k`` with
+    ``q̈_k + 2 ξ_k ω_k q̇_k + ω_k² q_k = (1/M_k) Σ_i P_i φ_k(x_i)`` (eq. 28) over
+    ``n_spans`` spans; a subclass gives the modal data and the mode shapes.
+    ``n_modes`` and ``n_spans`` are static (``eqx.field(static=True)``) in a subclass.
+    """
 
+    n_modes: eqx.AbstractVar[int]
+    n_spans: eqx.AbstractVar[int]
+
+    @abc.abstractmethod
     def span_lengths(self) -> jax.Array:
-        raise NotImplementedError
+        """Length of each span (m), ``(n_spans,)``."""
+
+    @abc.abstractmethod
+    def frequencies(self) -> jax.Array:
+        """Circular natural frequencies ``ω_k`` (rad/s), ``(n_modes,)``."""
+
+    @abc.abstractmethod
+    def modal_masses(self) -> jax.Array:
+        """Modal masses ``M_k = ∫ μ φ_k² dx`` (kg), ``(n_modes,)``."""
+
+    @abc.abstractmethod
+    def damping_ratios(self) -> jax.Array:
+        """Modal damping ratios ``ξ_k``, ``(n_modes,)``."""
+
+    @abc.abstractmethod
+    def mode_shapes(self, x, on=None):
+        """Mode shapes and their slopes at positions ``x``.
+
+        Arguments:
+            x: positions along the guideway (m), any shape.
+            on: optional boolean mask of ``x``'s shape: which points are on the
+                guideway (decided by the caller between jump times); default
+                ``0 < x < total_length()``.
+
+        Returns:
+            ``(φ, φ')`` each of shape ``x.shape + (n_modes,)``; zero off the guideway.
+        """
+
+    @abc.abstractmethod
+    def static_deflection(self, x, positions, loads):
+        """Static deflection (m, down positive) at ``x`` under point ``loads`` (N) at
+        ``positions`` (m): the reference of the DAF (MODEL.md section 6)."""
+
+    def wavenumbers(self) -> jax.Array:
+        """Spatial wavenumbers of the mode shapes (1/m), ``(n_modes,)``: they set the
+        fast engine's default step. A guideway that does not give them needs an
+        explicit ``dx`` there."""
+        raise NotImplementedError(f"{type(self).__name__} does not give its mode shapes' wavenumbers; pass dx "
+                                  "to the fast engine")
 
     def supports(self) -> jax.Array:
         """Support positions ``X_0 = 0, …, X_N`` (m)."""
@@ -275,7 +322,12 @@ class RigidGuideway(AbstractGuideway):
 
     span_length: jax.Array
     n_spans: int = eqx.field(static=True)
-    n_modes: int = eqx.field(static=True, default=0)
+    n_modes: int = eqx.field(static=True)
+
+    def __init__(self, span_length, n_spans):
+        self.span_length = span_length
+        self.n_spans = n_spans
+        self.n_modes = 0
 
     def __check_init__(self):
         check_positive("guideway.span_length", self.span_length)
@@ -285,6 +337,9 @@ class RigidGuideway(AbstractGuideway):
         return jnp.broadcast_to(jnp.asarray(self.span_length, float), (self.n_spans,))
 
     def frequencies(self):
+        return jnp.zeros((0,))
+
+    def wavenumbers(self):
         return jnp.zeros((0,))
 
     def modal_masses(self):

@@ -29,6 +29,8 @@ Models:
 
 from __future__ import annotations
 
+import abc
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -38,6 +40,7 @@ from .._checks import _as_array, check_int, check_positive, is_concrete
 from .levitation import AbstractLevitation, LinearPrimary, require_linear, zero_law
 
 __all__ = [
+    "AbstractVehicle",
     "G",
     "VehicleSystem",
     "MovingForces",
@@ -73,6 +76,16 @@ def _check_law(law):
 
 FRAME_LEVER_ARMS = (3.0 / 8.0, 1.0 / 8.0, -1.0 / 8.0, -3.0 / 8.0)
 """Frame positions ``l_i / L_v`` ahead of the car's centre of gravity (frame 1 first)."""
+
+
+class AbstractVehicle(eqx.Module):
+    """Interface of a vehicle model: its parameters as fields (so ``jax.grad``
+    reaches them) and :meth:`assemble`, which gives the matrices, contacts and
+    levitation law the coupling uses."""
+
+    @abc.abstractmethod
+    def assemble(self) -> "VehicleSystem":
+        """The :class:`VehicleSystem` of this vehicle (MODEL.md section 3)."""
 
 
 class VehicleSystem(eqx.Module):
@@ -165,7 +178,7 @@ class VehicleSystem(eqx.Module):
         return jnp.asarray(B)
 
 
-class MovingForces(eqx.Module):
+class MovingForces(AbstractVehicle):
     """Constant vertical forces moving at the vehicle speed.
 
     Fields:
@@ -207,7 +220,7 @@ class MovingForces(eqx.Module):
         )
 
 
-class SprungMass(eqx.Module):
+class SprungMass(AbstractVehicle):
     """One mass on a spring and damper, moving over the guideway.
 
     ``m z̈ = −F``, ``F = k (z − y − s) + c (ż − ẏ − ṡ)``; the guideway carries
@@ -280,7 +293,7 @@ class Suspension(eqx.Module):
         return tuple(out)
 
 
-class MaglevCar(eqx.Module):
+class MaglevCar(AbstractVehicle):
     """The paper's 6-DOF maglev car, or a train of ``n_cars`` of them.
 
     DOFs per car: ``[z_f,1, z_f,2, z_f,3, z_f,4, z_v, θ_v]`` (eq. 21). Frames

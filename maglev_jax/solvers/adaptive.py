@@ -27,6 +27,9 @@ import numpy as np
 from .._checks import check_positive, is_concrete
 from .options import SOLVERS, SolverConfig, SolverError, failure_message
 from ..model.coupling import CoupledSystem
+from ..model.guideway import AbstractGuideway
+from ..model.irregularity import Irregularity
+from ..model.vehicle import AbstractVehicle, VehicleSystem
 from ..outputs.response import Response, static_envelope
 
 __all__ = ["SolverConfig", "SolverError", "ensure_success", "simulate", "window"]
@@ -93,16 +96,13 @@ def window(guideway, vehicle, speed, tail_s=0.5):
 
 
 def _check_types(guideway, vehicle, irregularity, solver):
-    from ..model.guideway import AbstractGuideway
-    from ..model.irregularity import Irregularity
-    from ..model.vehicle import MaglevCar, MovingForces, SprungMass, VehicleSystem
-
     if not isinstance(guideway, AbstractGuideway):
-        raise TypeError(f"guideway must be a maglev_jax guideway (ModalBeam or RigidGuideway), got "
+        raise TypeError(f"guideway must be a maglev_jax guideway (an AbstractGuideway such as ModalBeam or "
+                        f"RigidGuideway), got "
                         f"{type(guideway).__name__}")
-    if not isinstance(vehicle, (MaglevCar, SprungMass, MovingForces, VehicleSystem)):
-        raise TypeError(f"vehicle must be a MaglevCar, SprungMass, MovingForces or VehicleSystem, got "
-                        f"{type(vehicle).__name__}")
+    if not isinstance(vehicle, (AbstractVehicle, VehicleSystem)):
+        raise TypeError(f"vehicle must be a maglev_jax vehicle (an AbstractVehicle such as MaglevCar, SprungMass, "
+                        f"MovingForces, or a VehicleSystem), got {type(vehicle).__name__}")
     if irregularity is not None and not isinstance(irregularity, Irregularity):
         raise TypeError(f"irregularity must be a maglev_jax Irregularity (or None), got {type(irregularity).__name__}")
     if not isinstance(solver, SolverConfig):
