@@ -18,7 +18,21 @@ import time
 import warnings
 
 from .model.profiles import realization_key
+from .studies.speeds import parse_speeds
 from .solvers.options import SolverError
+from ._version import __version__
+from .io.config import load_config
+from .io.files import atomic_savez, atomic_write_json, atomic_write_text, dumps_json, prepare_out_dir, run_metadata
+from .io.plots import plot_before_after, plot_optimization_history, plot_response, plot_sweep
+from .io.summary import probe_names, save_response, simulation_summary
+from .model.presets import TABLE3_DAF
+from .paper.reproduce import reproduce
+from .solvers.adaptive import ensure_success, simulate
+from .solvers.resolution import ResolutionWarning, check_resolution
+from .studies.montecarlo import run_study
+from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
+from .studies.sweep import speed_sweep, sweep_table
+from .validation.bench import print_table, run_benchmark
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,7 +54,6 @@ def _add_common(p):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="maglev-jax", description="Differentiable maglev vehicle–guideway simulator.")
-    from ._version import __version__
 
     parser.add_argument("--version", action="version", version=f"maglev-jax {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -111,8 +124,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _load(args, **overrides):
-    from .io.config import load_config
-
     try:
         cfg = load_config(args.params)
         cfg = cfg.with_overrides(**overrides)
@@ -125,8 +136,6 @@ def _load(args, **overrides):
 def _prepare_out(args):
     """Create ``--out`` before any work, so an unusable directory fails at once (exit 2)."""
     if getattr(args, "out", None):
-        from .io.files import prepare_out_dir
-
         try:
             prepare_out_dir(args.out)
         except ValueError as e:
@@ -134,20 +143,11 @@ def _prepare_out(args):
 
 
 def _metadata(cfg, command, seed=None, **extra):
-    from .io.files import run_metadata
-
     return run_metadata(parameters=cfg.data, seed=seed, command=f"maglev-jax {command}", **extra)
 
 
 def cmd_simulate(args) -> int:
     import jax
-
-    from .io.plots import plot_response
-    from .solvers.adaptive import ensure_success, simulate
-    from .io.summary import probe_names, save_response, simulation_summary
-
-    from .io.files import dumps_json
-    from .solvers.resolution import check_resolution
 
     cfg = _load(args, guideway__n_spans=args.spans, simulation__speed=args.speed, guideway__n_modes=args.modes)
     _prepare_out(args)
@@ -185,23 +185,17 @@ def cmd_simulate(args) -> int:
 
 
 def _parse_speeds(text, default):
+    """``--speeds`` of montecarlo: the parameter file's speed when not given."""
     if text is None:
         return [default]
     try:
-        speeds = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise InputError(f"--speeds must be a comma-separated list of numbers in m/s, got {text!r}") from None
-    if not speeds or not all(v > 0 and v < float("inf") for v in speeds):
-        raise InputError(f"--speeds must list positive, finite speeds in m/s, got {text!r}")
-    return speeds
+        return parse_speeds(text)
+    except ValueError as e:
+        raise InputError(str(e)) from None
 
 
 def cmd_montecarlo(args) -> int:
     import numpy as np
-
-    from ._version import __version__
-    from .studies.montecarlo import run_study
-    from .io.summary import probe_names
 
     cfg = _load(args, roughness__seed=args.seed)
     if args.realizations < 1:
@@ -247,8 +241,6 @@ def cmd_montecarlo(args) -> int:
     if args.out:
         from pathlib import Path
 
-        from .io.files import atomic_savez, atomic_write_json
-
         atomic_write_json(Path(args.out, "results.json"), out)
         atomic_savez(Path(args.out, "runs.npz"), metadata=meta, speeds=np.asarray(speeds), **res.runs)
     for e in res.stats:
@@ -257,8 +249,6 @@ def cmd_montecarlo(args) -> int:
                   f"(realizations {_short_list(e['failed_realizations'])}); they are left out of the statistics",
                   file=sys.stderr)
     if args.json:
-        from .io.files import dumps_json
-
         print(dumps_json(out), end="")
     else:
         _print_montecarlo(out)
@@ -272,12 +262,6 @@ def _short_list(items, n=10):
 
 def cmd_sweep(args) -> int:
     from pathlib import Path
-
-    from .io.files import atomic_write_json, atomic_write_text, dumps_json
-    from .io.plots import plot_sweep
-    from .model.presets import TABLE3_DAF
-    from .io.summary import probe_names
-    from .studies.sweep import parse_speeds, speed_sweep, sweep_table
 
     cfg = _load(args)
     try:
@@ -361,9 +345,6 @@ def cmd_sweep(args) -> int:
 def cmd_optimize(args) -> int:
     from pathlib import Path
 
-    from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
-    from .io.plots import plot_before_after, plot_optimization_history
-
     cfg = _load(args)
     if args.realizations < 1:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
@@ -404,8 +385,6 @@ def cmd_optimize(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .validation.bench import print_table, run_benchmark
-
     log = (lambda m: print(m, file=sys.stderr)) if args.json else print
     res = run_benchmark(quick=args.quick, log=log)
     if args.json:
@@ -416,8 +395,6 @@ def cmd_bench(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from .paper.reproduce import reproduce
-
     _prepare_out(args)
     try:
         rep = reproduce(args.out, quick=args.quick, progress=True)
@@ -476,7 +453,6 @@ def _print_summary(s):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from .solvers.resolution import ResolutionWarning
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, ResolutionWarning):

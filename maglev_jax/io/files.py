@@ -26,6 +26,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from .._version import __version__
 
 __all__ = ["atomic_write_bytes", "atomic_write_text", "atomic_write_json", "atomic_savez", "json_safe",
            "dumps_json", "run_metadata", "prepare_out_dir"]
@@ -158,8 +159,6 @@ def run_metadata(parameters: dict | None = None, seed: int | None = None, comman
         followed by ``extra``.
     """
     import jax
-
-    from .._version import __version__
 
     try:
         backend = jax.default_backend()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..outputs.metrics import peaks_g, ride_index
+from .files import atomic_savez, atomic_write_json, atomic_write_text, prepare_out_dir
 
 __all__ = ["simulation_summary", "save_response"]
 
@@ -69,8 +70,6 @@ def save_response(response, out_dir, summary: dict | None = None, config_toml: s
     Returns:
         The list of written paths.
     """
-    from .files import atomic_savez, atomic_write_json, atomic_write_text, prepare_out_dir
-
     out = prepare_out_dir(out_dir)
     arrays = {k: np.asarray(v) for k, v in vars(response).items()}
     paths = [atomic_savez(out / "response.npz", metadata=metadata, compressed=True, **arrays)]

@@ -77,6 +77,34 @@ class AbstractLevitation(eqx.Module):
         raise NonlinearVehicleError(f"{type(self).__name__} is a nonlinear levitation law: it has no constant "
                                     "stiffness and damping")
 
+    def small_signal(self, n_contacts: int):
+        """The law linearised at static equilibrium (``e = ė = ż = 0``):
+        ``(∂F/∂e, ∂F/∂ė, ∂F/∂ż)`` per contact, by forward-mode differentiation
+        (the law acts contact by contact, so each derivative is one JVP).
+
+        Arguments:
+            n_contacts: number of contacts the law acts on.
+
+        Returns:
+            ``(k, c, c_abs)`` (N/m, N s/m, N s/m), each ``(n_contacts,)``.
+        """
+        z = jnp.zeros(n_contacts)
+        one = jnp.ones(n_contacts)
+        f = lambda e, ed, v: self.force(e, ed, v)  # noqa: E731
+        k = jax.jvp(lambda e: f(e, z, z), (z,), (one,))[1]
+        c = jax.jvp(lambda ed: f(z, ed, z), (z,), (one,))[1]
+        c_abs = jax.jvp(lambda v: f(z, z, v), (z,), (one,))[1]
+        return k, c, c_abs
+
+    def linearized(self, n_contacts: int) -> "LinearPrimary":
+        """A :class:`LinearPrimary` with this law's small-signal stiffness and
+        damping (the absolute-velocity term folded into the damping): what the
+        resolution policy uses to estimate a nonlinear vehicle's frequencies."""
+        if self.is_linear:
+            return LinearPrimary(*self.linear_coefficients())
+        k, c, c_abs = self.small_signal(n_contacts)
+        return LinearPrimary(k, c + c_abs)
+
 
 class LinearPrimary(AbstractLevitation):
     """The paper's primary suspension: ``F_i = k_p,i e_i + c_p,i ė_i`` (MODEL.md section 4).

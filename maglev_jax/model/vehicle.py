@@ -148,6 +148,14 @@ class VehicleSystem(eqx.Module):
         """A linear law's damping per contact (N s/m)."""
         return self.levitation.linear_coefficients()[1]
 
+    def linearized(self) -> "VehicleSystem":
+        """This vehicle with its levitation law replaced by its small-signal linear
+        law at static equilibrium (itself for a linear law), see
+        :meth:`~maglev_jax.model.levitation.AbstractLevitation.linearized`."""
+        if self.is_linear:
+            return self
+        return eqx.tree_at(lambda v: v.levitation, self, self.levitation.linearized(self.n_contacts))
+
     def rigid_track_matrices(self):
         """``(M, C, K)`` of the vehicle on a rigid, smooth guideway: the vehicle's
         own matrices with a linear law's ``c_p``, ``k_p`` on the contact DOFs'

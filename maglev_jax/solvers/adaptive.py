@@ -31,6 +31,7 @@ from ..model.guideway import AbstractGuideway
 from ..model.irregularity import Irregularity
 from ..model.vehicle import AbstractVehicle, VehicleSystem
 from ..outputs.response import Response, static_envelope
+from .resolution import check_resolution
 
 __all__ = ["SolverConfig", "SolverError", "ensure_success", "simulate", "window"]
 
@@ -154,8 +155,6 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
     _check_types(guideway, vehicle, irregularity, solver)
     _check_inputs(speed, tail_s, probes, guideway)
     if is_concrete((guideway, vehicle, speed, tail_s, irregularity)):
-        from .resolution import check_resolution
-
         check_resolution(guideway, vehicle, speed, solver=solver, tail_s=tail_s, irregularity=irregularity,
                          stacklevel=2)
     sys = CoupledSystem(guideway, vehicle, speed, irregularity)

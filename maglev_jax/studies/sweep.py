@@ -12,7 +12,6 @@ metrics are NaN, never a number that looks right.
 
 from __future__ import annotations
 
-import json
 import math
 
 import jax
@@ -20,11 +19,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._checks import check_int, check_positive
+from ..io.files import run_metadata
+from ..solvers.adaptive import _check_inputs, _check_types
+from ..solvers.resolution import check_resolution
+from .speeds import check_speeds, parse_speeds
+from .store import ChunkStore, pad_to
 from ..outputs.metrics import peak_abs
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.vehicle import G
 
-__all__ = ["speed_sweep", "parse_speeds", "sweep_table"]
+__all__ = ["speed_sweep", "parse_speeds", "sweep_table"]  # parse_speeds re-exported from .speeds
 
 _FIELDS = ("max_deflection_m", "static_deflection_m", "car_body_accel_peak_g", "success")
 FORMAT_VERSION = 1
@@ -45,7 +49,7 @@ def _batch(guideway, vehicle, speeds, tail_s, probes, irregularity, solver):
 
 def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver):
     """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed)."""
-    pad = np.concatenate([speeds, np.full(size - speeds.size, speeds[-1])])
+    pad = pad_to(speeds, size)
     probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
     out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
                                 irregularity, solver))
@@ -90,65 +94,36 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
     Warns:
         ResolutionWarning: at the fastest speed (see :mod:`maglev_jax.solvers.resolution`).
     """
-    from .montecarlo import _check_speeds
-    from ..solvers.resolution import check_resolution
-
     solver = SolverConfig() if solver is None else solver
-    speeds = _check_speeds(speeds)
+    speeds = check_speeds(speeds)
     check_positive("tail_s", tail_s, allow_zero=True)
     n_v = speeds.size
     size = n_v if chunk_size is None else min(check_int("chunk_size", chunk_size, 1), n_v)
     if max_chunks is not None:
         max_chunks = check_int("max_chunks", max_chunks, 0)
     # the checks of simulate, on concrete values, before anything is traced
-    from ..solvers.adaptive import _check_inputs, _check_types
-
     _check_types(guideway, vehicle, irregularity, solver)
     _check_inputs(float(np.max(speeds)), tail_s, probes, guideway)
     check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s,
                      irregularity=irregularity, stacklevel=2)
 
     starts = list(range(0, n_v, size))
-    paths = [None] * len(starts)
-    if out_dir is not None:
-        from ..io.files import atomic_write_json, prepare_out_dir, run_metadata
-
-        out = prepare_out_dir(out_dir)
-        ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size,
-                 **(identity or {})}
-        ident = json.loads(json.dumps(ident))
-        meta_path = out / f"{prefix}_progress.json"
-        if meta_path.exists():
-            if not resume:
-                raise ValueError(f"--out {str(out)!r} already holds a sweep; pass --resume to continue it "
-                                 "or choose another directory")
-            if json.loads(meta_path.read_text()).get("identity") != ident:
-                raise ValueError(f"--out {str(out)!r} holds a different sweep (parameters, speeds or chunk size "
-                                 "differ); choose another directory")
-        else:
-            atomic_write_json(meta_path, {"identity": ident, "metadata": run_metadata(command="speed_sweep")})
-        paths = [out / f"{prefix}_c{k:04d}.npz" for k in range(len(starts))]
-    elif resume:
-        raise ValueError("resume needs an output directory (--out DIR)")
-
+    ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size, **(identity or {})}
+    store = ChunkStore(out_dir, ident, meta_file=f"{prefix}_progress.json", resume=resume, what="sweep",
+                       differ="parameters, speeds or chunk size differ",
+                       header={"metadata": run_metadata(command="speed_sweep")} if out_dir is not None else None)
     chunks, n_done = [], 0
     for k, r0 in enumerate(starts):
         part = speeds[r0:r0 + size]
-        path = paths[k]
-        if path is not None and path.exists():
-            with np.load(path) as z:
-                res = {f: z[f] for f in z.files if f != "metadata"}
+        name = f"{prefix}_c{k:04d}"
+        res = store.load(name)
+        if res is not None:
             if not np.array_equal(res["speeds"], part):
-                raise ValueError(f"chunk file {str(path)!r} holds other speeds; choose another directory")
-        elif max_chunks is not None and n_done >= max_chunks:
-            res = None
-        else:
+                raise ValueError(f"chunk file {str(store.path(name))!r} holds other speeds; choose another directory")
+        elif max_chunks is None or n_done < max_chunks:
             res = _run_chunk(guideway, vehicle, part, size, tail_s, probes, irregularity, solver)
             n_done += 1
-            if path is not None:
-                from ..io.files import atomic_savez
-
-                atomic_savez(path, **res)
+            store.save(name, res)
         chunks.append((part, res))
     return _assemble(chunks, guideway, n_done)
 
@@ -184,28 +159,6 @@ def _assemble(chunks, guideway, n_done):
         "n_computed_chunks": n_done,
         "complete": len(done) == len(chunks),
     }
-
-
-def parse_speeds(text: str):
-    """``"25:150:5"`` (start:stop:step, stop included) or ``"25,50,80"`` → list of speeds.
-
-    Raises:
-        ValueError: naming ``--speeds`` for anything else, or non-positive speeds.
-    """
-    try:
-        if ":" in text:
-            parts = [float(v) for v in text.split(":")]
-            if len(parts) != 3 or parts[2] <= 0 or parts[1] < parts[0]:
-                raise ValueError
-            n = int(np.floor((parts[1] - parts[0]) / parts[2] + 1e-9)) + 1
-            speeds = [parts[0] + k * parts[2] for k in range(n)]
-        else:
-            speeds = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise ValueError(f"--speeds must be start:stop:step or a comma-separated list in m/s, got {text!r}") from None
-    if not speeds or not all(0 < v < float("inf") for v in speeds):
-        raise ValueError(f"--speeds must list positive, finite speeds in m/s, got {text!r}")
-    return speeds
 
 
 def _cell(value) -> str:
