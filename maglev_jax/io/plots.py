@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..model.vehicle import G  # noqa: E402
+from ..model.spectra import profile_psd_estimate  # noqa: E402
 
 __all__ = ["plot_response", "plot_profile_psd", "plot_sweep", "plot_optimization_history", "plot_before_after",
            "plot_pareto"]
@@ -81,18 +82,10 @@ def plot_profile_psd(x, h, psd, path, n_realizations_label=None, welch_kwargs=No
     Returns:
         The path written.
     """
-    import scipy.signal
-
     x = np.asarray(x, float)
     h = np.atleast_2d(np.asarray(h, float))
     dx = float(x[1] - x[0])
-    n = h.shape[-1]
-    kw = dict(nperseg=int(min(8192, 2 ** max(3, int(np.floor(np.log2(max(n // 4, 8))))))))
-    kw.update(welch_kwargs or {})
-    freq, s_n = scipy.signal.welch(h, fs=1.0 / dx, axis=-1, **kw)
-    s_mean = s_n.mean(axis=0)
-    omega = 2 * np.pi * freq[1:]
-    s_est = s_mean[1:] / (2 * np.pi)
+    omega, s_est = profile_psd_estimate(x, h, **(welch_kwargs or {}))
     lo, hi = (float(v) for v in psd.band())
     om_t = np.geomspace(lo, hi, 400)
     s_t = np.asarray(psd(om_t))

@@ -54,6 +54,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.signal
 
 from .._checks import check_positive, is_concrete
 
@@ -66,6 +67,7 @@ __all__ = [
     "time_domain",
     "make_psd",
     "MODELS",
+    "profile_psd_estimate",
     "DEFAULT_ROUGHNESS",
 ]
 
@@ -355,3 +357,27 @@ def make_psd(model: str = "power-law", **params) -> PSD:
                          strength=p["strength"], r_f=p["r_f"])
     band = {k: p[k] for k in ("wavelength_min", "wavelength_max") if k in p}
     return GermanPSD.low(**band) if model == "german-low" else GermanPSD.high(**band)
+
+
+def profile_psd_estimate(x, h, nperseg: int | None = None, **welch_kwargs):
+    """Welch estimate of a profile's one-sided PSD in this module's convention:
+    computed per cycle/m (``fs = 1/dx``) and converted by ``S(Ω) = S_n(n)/(2π)`` at
+    ``Ω = 2πn`` (MODEL.md section 5). The one estimator behind the tests, the
+    figures and the notebooks.
+
+    Arguments:
+        x: uniform grid (m), ``(n,)``.
+        h: profiles (m), ``(n,)`` or ``(realizations, n)``; the estimates are averaged.
+        nperseg: Welch segment length (default: the largest power of two ≤ n/4, at most 8192).
+        **welch_kwargs: further keyword arguments of ``scipy.signal.welch``.
+
+    Returns:
+        ``(omega, S)``: wavenumbers (rad/m, the zero bin dropped) and the PSD (m²/(rad/m)).
+    """
+    x = np.asarray(x, float)
+    h = np.atleast_2d(np.asarray(h, float))
+    n = h.shape[-1]
+    if nperseg is None:
+        nperseg = int(min(8192, 2 ** max(3, int(np.floor(np.log2(max(n // 4, 8)))))))
+    freq, s_n = scipy.signal.welch(h, fs=1.0 / float(x[1] - x[0]), axis=-1, nperseg=nperseg, **welch_kwargs)
+    return 2 * np.pi * freq[1:], s_n.mean(axis=0)[1:] / (2 * np.pi)

@@ -15,8 +15,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from ..model.spectra import profile_psd_estimate  # noqa: E402
 
 __all__ = ["plot_time_histories", "plot_profile", "profile_psd_estimate", "plot_profile_welch", "plot_accel_psd"]
+# profile_psd_estimate (model/spectra.py) is re-exported for the notebooks
 
 
 def _save(fig, path):
@@ -80,30 +82,6 @@ def plot_profile(x, h, path, *, title: str, guideway_length: float | None = None
     ax.grid(alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return _save(fig, path)
-
-
-def profile_psd_estimate(x, h, nperseg: int | None = None):
-    """Welch estimate of a profile's one-sided PSD in the convention of
-    :mod:`maglev_jax.model.spectra`: computed per cycle/m (``fs = 1/dx``) and converted
-    by ``S(Ω) = S_n(n)/(2π)`` at ``Ω = 2πn`` (MODEL.md section 5).
-
-    Arguments:
-        x: uniform grid (m), ``(n,)``.
-        h: profiles (m), ``(n,)`` or ``(realizations, n)``; the estimates are averaged.
-        nperseg: Welch segment length (default: the largest power of two ≤ n/4, at most 8192).
-
-    Returns:
-        ``(omega, S)``: wavenumbers (rad/m, the zero bin dropped) and the PSD (m²/(rad/m)).
-    """
-    import scipy.signal
-
-    x = np.asarray(x, float)
-    h = np.atleast_2d(np.asarray(h, float))
-    n = h.shape[-1]
-    if nperseg is None:
-        nperseg = int(min(8192, 2 ** max(3, int(np.floor(np.log2(max(n // 4, 8)))))))
-    freq, s_n = scipy.signal.welch(h, fs=1.0 / float(x[1] - x[0]), axis=-1, nperseg=nperseg)
-    return 2 * np.pi * freq[1:], s_n.mean(axis=0)[1:] / (2 * np.pi)
 
 
 def plot_profile_welch(x, h, psd, path, *, title: str, label: str):
