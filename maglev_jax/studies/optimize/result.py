@@ -32,12 +32,20 @@ class OptimizationResult:
         gradient_mode: ``"forward"`` or ``"reverse"`` (gradient method), else ``None``.
         history: one dict per iteration (0 = start): ``iteration``, ``objective``,
             ``params``, ``grad_norm`` (gradient method), ``n_simulations``, ``wall_s``.
-        objective: ``"smooth"`` or ``"rough"``; design: ``"paper"`` or ``"per-frame"``.
-        n_variables, realizations, seed, n_evaluations (objective or gradient
-        calls), grad_cost_ratio (value-and-gradient / forward wall time, measured;
-        ``None`` for pattern search), compile_s, message, terms_initial,
-        terms_final (ride index, air gap, deflection at both ends), config (the
-        :class:`~maglev_jax.io.config.Config` optimised), design_space.
+        objective: ``"smooth"`` or ``"rough"``.
+        design: ``"paper"`` or ``"per-frame"``.
+        n_variables: number of design variables.
+        realizations: rough profiles averaged by the objective.
+        seed: the profiles' seed (``realization_key(seed, k)``).
+        n_evaluations: objective or gradient calls.
+        grad_cost_ratio: value-and-gradient / forward wall time, measured
+            (``None`` for pattern search).
+        compile_s: compilation time (s).
+        message: the optimiser's stop reason.
+        terms_initial: ride index, air gap and deflection at the start.
+        terms_final: the same at the end.
+        config: the Config optimised.
+        design_space: the SuspensionDesign searched.
     """
 
     method: str
