@@ -169,7 +169,7 @@ class CoupledSystem(eqx.Module):
 def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):
     r"""The same equations (eq. 28 and eq. 35 with the primary force above) as a
     linear system in the state, for contact mode shapes ``phi``, ``dphi`` ``(n_c, n)``
-    (zero off the beam) — the form the fast engine (:mod:`maglev_jax.solvers.engine`) steps.
+    (zero off the beam) — the form the fast engine (:mod:`maglev_jax.solvers.fast`) steps.
 
     The state is ``z = (q, q̇, Y, Ẏ)``; the rows of ``q`` and ``Y`` are the identity
     on ``q̇`` and ``Ẏ``, the others are ``(q̈, Ÿ) = A_acc z + b_acc + G_acc r`` with

@@ -9,17 +9,95 @@ r"""Response of a simulation and its basic measures (MODEL.md section 6).
   (``z̈_v ± (L_v/2) θ̈_v``), pitch acceleration, frame accelerations, air-gap
   variation ``z_f,i − y_i − s_i`` and contact forces ``W_i + F_i``.
 
+Which vehicle DOFs these outputs read (:func:`output_channels`), the car-end
+accelerations (:func:`car_end_accel`) and the air-gap variation (:func:`air_gap`)
+are defined here once, for the adaptive solver's histories and for the fast
+engine's output rows alike.
+
 Maxima over a sampled history are refined by a parabola through the largest
 sample and its neighbours, so they do not depend on the sampling to first order.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-__all__ = ["Response", "grid_max", "static_envelope"]
+from .metrics import dynamic_amplification
+
+__all__ = ["Response", "Channels", "air_gap", "car_end_accel", "grid_max", "output_channels", "static_envelope"]
+
+
+class Channels(NamedTuple):
+    """Static indices of the vehicle DOFs behind the ride outputs.
+
+    Fields:
+        body: heave DOF of each car body (the mass of a sprung mass), ``(n_bodies,)``;
+            empty for moving forces.
+        pitch: pitch DOF of each body, or ``None`` when the bodies have no pitch
+            (a sprung mass, moving forces).
+        frames: levitation-frame DOFs (the contact DOFs of a car with pitch), ``(n_frames,)``.
+    """
+
+    body: np.ndarray
+    pitch: np.ndarray | None
+    frames: np.ndarray
+
+
+def output_channels(veh) -> Channels:
+    """The DOFs whose accelerations are the car-body heave, pitch and frame outputs.
+
+    A car has a body with heave and pitch and its frames; a sprung mass is a body
+    without pitch or frames; moving forces have no body.
+
+    Arguments:
+        veh: an assembled :class:`~maglev_jax.model.vehicle.VehicleSystem`.
+
+    Returns:
+        :class:`Channels`.
+    """
+    body = np.asarray(veh.body_dof, dtype=int) if veh.has_dofs else np.zeros(0, int)
+    pitch = np.asarray(veh.pitch_dof, dtype=int)
+    has_pitch = body.size > 0 and pitch.size > 0 and bool(np.all(pitch >= 0))
+    frames = np.asarray(veh.contact_dof, dtype=int) if has_pitch else np.zeros(0, int)
+    return Channels(body=body, pitch=pitch if has_pitch else None, frames=frames)
+
+
+def car_end_accel(body_accel, pitch_accel, body_length):
+    """Acceleration at the front and rear car ends, ``z̈_v ± (L_v/2) θ̈_v`` (MODEL.md section 6).
+
+    Arguments:
+        body_accel: heave acceleration at the centre of gravity (m/s²).
+        pitch_accel: pitch acceleration (rad/s²), same shape.
+        body_length: car-body length ``L_v`` (m), broadcastable to them.
+
+    Returns:
+        ``(..., 2)``: front end, rear end (m/s²).
+    """
+    half = 0.5 * body_length
+    return jnp.stack([body_accel + half * pitch_accel, body_accel - half * pitch_accel], -1)
+
+
+def air_gap(z, y, s):
+    """Air-gap variation ``e_i = z_i − y_i − s_i`` (MODEL.md section 6): the contact
+    DOF's displacement minus the guideway deflection and the irregularity there.
+
+    Linear, so it applies equally to values and to the rows of a linear map that
+    give them.
+
+    Arguments:
+        z: contact-DOF displacement (m).
+        y: guideway deflection at the contact (m).
+        s: irregularity at the contact (m).
+
+    Returns:
+        ``z − y − s`` (m).
+    """
+    return z - y - s
 
 
 def grid_max(values, axis: int = 0):
@@ -135,4 +213,4 @@ class Response(eqx.Module):
         """
         if self.q.shape[-1] == 0:
             raise ValueError("DAF is undefined on a rigid guideway (guideway.rigid = true)")
-        return self.max_deflection() / self.static_deflection
+        return dynamic_amplification(self.max_deflection(), self.static_deflection)

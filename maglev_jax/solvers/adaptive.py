@@ -30,7 +30,7 @@ from ..model.coupling import CoupledSystem
 from ..model.guideway import AbstractGuideway
 from ..model.irregularity import Irregularity
 from ..model.vehicle import AbstractVehicle, VehicleSystem
-from ..outputs.response import Response, static_envelope
+from ..outputs.response import Response, air_gap, car_end_accel, output_channels, static_envelope
 from .resolution import check_resolution
 
 __all__ = ["SolverConfig", "SolverError", "ensure_success", "simulate", "window"]
@@ -76,18 +76,12 @@ def _integrate_segments(sys, bounds, ts, solver):
 
 def _body_outputs(veh, Ydd):
     """Car-body heave and pitch accelerations, end accelerations ``z̈ ± (L_v/2) θ̈``
-    and frame accelerations from the vehicle accelerations ``Ydd`` ``(nt, n_dof)``.
-    A sprung mass is a body without pitch or frames; moving forces have no body."""
-    nt = Ydd.shape[0]
-    body = np.asarray(veh.body_dof, dtype=int)
-    pitch = np.asarray(veh.pitch_dof, dtype=int)
-    has_pitch = pitch.size > 0 and bool(np.all(pitch >= 0))
-    zdd = Ydd[:, body]
-    thdd = Ydd[:, pitch] if has_pitch else jnp.zeros_like(zdd)
-    half = 0.5 * veh.body_length
-    ends = jnp.stack([zdd + half * thdd, zdd - half * thdd], -1)
-    frames = Ydd[:, np.asarray(veh.contact_dof)] if has_pitch else jnp.zeros((nt, 0))
-    return zdd, thdd, ends, frames
+    and frame accelerations from the vehicle accelerations ``Ydd`` ``(nt, n_dof)``
+    (the channels of :func:`~maglev_jax.outputs.response.output_channels`)."""
+    ch = output_channels(veh)
+    zdd = Ydd[:, ch.body]
+    thdd = Ydd[:, ch.pitch] if ch.pitch is not None else jnp.zeros_like(zdd)
+    return zdd, thdd, car_end_accel(zdd, thdd, veh.body_length), Ydd[:, ch.frames]
 
 
 def window(guideway, vehicle, speed, tail_s=0.5):
@@ -176,9 +170,9 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
     contact_force = veh.weights + aux["F"]
     if veh.has_dofs:
         idx = np.asarray(veh.contact_dof)
-        air_gap = Y[:, idx] - aux["y"] - aux["s"]
+        gap = air_gap(Y[:, idx], aux["y"], aux["s"])
     else:
-        air_gap = jnp.zeros((ts.shape[0], 0))
+        gap = jnp.zeros((ts.shape[0], 0))
     zdd, thdd, ends, frames = _body_outputs(veh, Ydd)
     resp = Response(
         t=ts,
@@ -189,7 +183,7 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
         q=q, qd=qd, qdd=qdd, Y=Y, Yd=Yd, Ydd=Ydd,
         contact_x=contact_x,
         contact_force=contact_force,
-        air_gap=air_gap,
+        air_gap=gap,
         car_body_accel=zdd,
         pitch_accel=thdd,
         car_end_accel=ends,

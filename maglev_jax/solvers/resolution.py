@@ -39,6 +39,11 @@ Criteria (each failure is one warning):
    saved instants per shortest wavelength: otherwise the body and frame
    accelerations alias).
 
+The fast engine (:mod:`maglev_jax.solvers.fast`) takes the same policy for its
+step in position: :func:`wavelength_step` (criterion 2) bounds the Monte Carlo
+runner's step, and :func:`beam_frequency_max` gives the ``ω_N`` of its
+stability check.
+
 Not checked: the beam response to roughness wavelengths whose passing
 frequency ``2π V / λ`` exceeds ``ω_N`` (the primary suspension filters it from
 the car body, and the mode count is usually chosen for the deflection).
@@ -53,8 +58,13 @@ import jax
 import numpy as np
 
 from .._checks import is_concrete
+from ..model.coupling import CoupledSystem
+from ..model.irregularity import CosineSum, HermiteProfile, LinearProfile
+from ..model.vehicle import assemble, state_space
+from .options import SolverConfig
 
-__all__ = ["ResolutionWarning", "check_resolution", "resolution_issues", "shortest_wavelength"]
+__all__ = ["ResolutionWarning", "beam_frequency_max", "check_resolution", "resolution_issues", "shortest_wavelength",
+           "wavelength_step"]
 
 STEPS_PER_PERIOD = 10
 """Fixed steps per period of the fastest mode (criterion 2)."""
@@ -71,6 +81,37 @@ class ResolutionWarning(UserWarning):
     for the speed (see :mod:`maglev_jax.solvers.resolution` for the criteria)."""
 
 
+def beam_frequency_max(guideway) -> float | None:
+    """Highest natural frequency ``ω_N`` of the retained beam modes (rad/s).
+
+    Arguments:
+        guideway: the guideway.
+
+    Returns:
+        ``ω_N``; 0 for a guideway without modes; ``None`` when the frequencies
+        are traced (nothing can be checked then).
+    """
+    with jax.ensure_compile_time_eval():
+        omega = guideway.frequencies()
+    if not is_concrete(omega):
+        return None
+    omega = np.asarray(omega, float)
+    return float(np.max(omega)) if omega.size else 0.0
+
+
+def wavelength_step(wavelength_min) -> float:
+    """Longest step in position that resolves the shortest roughness wavelength
+    (criterion 2): ``λ_min / STEPS_PER_WAVELENGTH`` (m).
+
+    Arguments:
+        wavelength_min: ``λ_min`` (m).
+
+    Returns:
+        The step (m).
+    """
+    return wavelength_min / STEPS_PER_WAVELENGTH
+
+
 def shortest_wavelength(irregularity) -> float | None:
     """Shortest wavelength (m) an irregularity carries, or ``None`` (smooth or unknown).
 
@@ -79,8 +120,6 @@ def shortest_wavelength(irregularity) -> float | None:
     twice its grid spacing); any other sampled profile (``HermiteProfile``/
     ``LinearProfile``) twice its grid spacing.
     """
-    from ..model.irregularity import CosineSum, HermiteProfile, LinearProfile
-
     if irregularity is None or not is_concrete(irregularity):
         return None
     if isinstance(irregularity, CosineSum):
@@ -109,8 +148,6 @@ def resolution_issues(guideway, vehicle, speed, *, solver=None, tail_s=0.5, irre
     Returns:
         List of messages (empty when everything is fine).
     """
-    from .options import SolverConfig
-
     solver = SolverConfig() if solver is None else solver
     if not is_concrete((guideway, vehicle, speed, tail_s, irregularity, wavelength_min)):
         return []
@@ -120,15 +157,12 @@ def resolution_issues(guideway, vehicle, speed, *, solver=None, tail_s=0.5, irre
 
 
 def _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min):
-    from ..model.coupling import CoupledSystem
-    from ..model.vehicle import assemble, state_space
-
     V = float(np.max(np.asarray(speed, float)))
     veh = assemble(vehicle)
-    omega_beam = float(np.max(np.asarray(guideway.frequencies()))) if guideway.n_modes else 0.0
+    omega_beam = beam_frequency_max(guideway)
     omega_veh = 0.0
     if veh.has_dofs:
-        A = np.asarray(state_space(veh)[0], float)
+        A = np.asarray(state_space(veh.linearized())[0], float)  # a nonlinear law: its small-signal law
         omega_veh = float(np.max(np.abs(np.linalg.eigvals(A))))
     omega_max = max(omega_beam, omega_veh)
     lam = wavelength_min if wavelength_min is not None else shortest_wavelength(irregularity)
@@ -152,7 +186,7 @@ def _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_m
                 f"solver.dt = {dt:.3g} s gives {2 * math.pi / (omega_max * dt):.3g} steps per period of the "
                 f"fastest mode ({omega_max / (2 * math.pi):.4g} Hz); use dt <= "
                 f"{2 * math.pi / (STEPS_PER_PERIOD * omega_max):.3g} s or adaptive steps")
-        if lam is not None and V * dt > lam / STEPS_PER_WAVELENGTH:
+        if lam is not None and V * dt > wavelength_step(lam):
             issues.append(
                 f"solver.dt = {dt:.3g} s gives {lam / (V * dt):.3g} steps per shortest roughness wavelength "
                 f"({lam:.4g} m) at V = {V:g} m/s; use dt <= {lam / (STEPS_PER_WAVELENGTH * V):.3g} s")

@@ -20,7 +20,7 @@ devices of all hosts then form the mesh.
 
 Two engines integrate the runs:
 
-* ``"fast"`` (default): :mod:`maglev_jax.solvers.engine` — fixed sixth-order Gauss–Legendre
+* ``"fast"`` (default): :mod:`maglev_jax.solvers.fast` — fixed sixth-order Gauss–Legendre
   steps in position (A-stable; ``method="rk6"`` for the explicit Runge–Kutta method),
   the step maps built once per speed and shared by the whole
   chunk, the metrics accumulated during the run. Where the geometry has a common
@@ -40,22 +40,26 @@ out of the statistics, never averaged in.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from tqdm import tqdm
 
 from .._checks import check_int, check_positive
-from ..io.files import atomic_savez, atomic_write_text
+from .._version import __version__
+from ..io.files import run_metadata
+from ..model.irregularity import periodic_profile
 from ..model.profiles import ProfileGenerator, realization_keys
-from ..outputs.metrics import ride_metrics
+from .speeds import check_speeds
+from .store import ChunkStore, pad_to
+from ..outputs.metrics import ride_metrics, select_metrics
 from ..solvers.adaptive import SolverConfig, simulate
+from ..solvers.fast import build_maps, default_dx, run_batch, run_smooth, step_plan
 from ..model.spectra import FilterPSD
-from ..model.vehicle import G
+from ..solvers.resolution import check_resolution
 
 __all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "summarize", "METRICS", "ENGINES",
            "fast_chunk_runner"]
@@ -63,6 +67,7 @@ __all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "
 ENGINES = ("fast", "diffrax")
 
 METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_g", "ride_index")
+"""The metrics a study keeps per run (names of :data:`maglev_jax.outputs.metrics.METRICS`)."""
 FORMAT_VERSION = 1
 
 
@@ -82,12 +87,8 @@ def run_metrics(guideway, vehicle, speed, key, generator: ProfileGenerator, *, t
     r = simulate(guideway, vehicle, speed, irregularity=generator(key), tail_s=tail_s, probes=probes,
                  solver=solver)
     out = {"max_deflection_m": r.max_deflection(), "success": r.success}
-    if r.car_body_accel.shape[-1]:
-        m = ride_metrics(r)
-        out.update(car_body_accel_rms_m_s2=m["car_body_accel_rms"], car_body_accel_peak_g=m["car_body_accel_peak"] / G,
-                   ride_index=m["ride_index"])
-    else:  # moving forces: no body
-        out.update(car_body_accel_rms_m_s2=jnp.nan, car_body_accel_peak_g=jnp.nan, ride_index=jnp.nan)
+    m = ride_metrics(r) if r.car_body_accel.shape[-1] else {}  # moving forces: no body, NaN
+    out.update(select_metrics(m, METRICS[1:]))
     if histories:
         out.update(t=r.t, deflection=r.deflection, car_body_accel=r.car_body_accel)
     return out
@@ -121,7 +122,7 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
                       dx: float | None = None, n_dev: int = 1, histories: bool = False, method: str = "gl6"):
     """The fast engine's chunk function at one speed: ``keys -> metrics``.
 
-    Builds the step plan and maps once (:mod:`maglev_jax.solvers.engine`) and returns a
+    Builds the step plan and maps once (:mod:`maglev_jax.solvers.fast`) and returns a
     jitted function of a batch of keys (split over ``n_dev`` devices, the maps
     replicated), with the metrics of :func:`run_metrics`.
 
@@ -132,7 +133,7 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
             are periodic spectral realizations sampled by FFT, otherwise the
             generator's own).
         dx: position step (m); default ``min(default_dx, λ_min/10)`` (see
-            :func:`~maglev_jax.solvers.engine.default_dx`; with the explicit ``rk6``
+            :func:`~maglev_jax.solvers.fast.default_dx`; with the explicit ``rk6``
             ``0.35 V/ω_max``, with ``gl6`` 40 steps per wavelength of the highest
             mode shape).
         method: the engine's integration method, ``"gl6"`` (default, A-stable)
@@ -144,14 +145,10 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
         amplitude rule, e.g. ``"periodic spectral, gaussian amplitudes, period
         204.5 m, FFT 4096"`` for the paper case at 150 m/s).
     """
-    from ..solvers.engine import build_maps, default_dx, run_batch, step_plan
-    from ..model.irregularity import periodic_profile
-
     V = float(speed)
     if dx is None:
-        dx = default_dx(guideway, V, theta=0.35, method=method)
-        if generator.psd is not None:
-            dx = min(dx, float(generator.psd.wavelength_min) / 10.0)
+        lam = None if generator.psd is None else generator.psd.wavelength_min
+        dx = default_dx(guideway, V, theta=0.35, method=method, wavelength_min=lam)
     plan = step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=V if tail_s > 0 else None)
     maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan,
                                       method=method))()
@@ -175,19 +172,11 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     def run(maps, keys):
         B = keys.shape[0]
         if profile_of is None:
-            from ..solvers.engine import _integrate
-
-            o = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, -1, 0),
-                                       _integrate(maps, _smooth_source(maps, B), histories))
+            o = run_smooth(maps, B, histories=histories)
         else:
             o = run_batch(maps, jax.vmap(profile_of)(keys), histories=histories)
         out = {"max_deflection_m": o["max_deflection_m"], "success": o["success"]}
-        if "ride_index" in o:
-            out.update(car_body_accel_rms_m_s2=o["car_body_accel_rms_m_s2"],
-                       car_body_accel_peak_g=o["car_body_accel_peak_m_s2"] / G, ride_index=o["ride_index"])
-        else:
-            nan = jnp.full((B,), jnp.nan)
-            out.update(car_body_accel_rms_m_s2=nan, car_body_accel_peak_g=nan, ride_index=nan)
+        out.update(select_metrics(o, METRICS[1:], (B,)))  # a vehicle without a body: NaN
         if histories:
             out.update(t=o["t"], deflection=o["deflection"], car_body_accel=o.get("car_body_accel"))
         return out
@@ -202,12 +191,6 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     info = {"dx_m": float(plan.uniform_h or dx), "n_steps": int(plan.n_steps),
             "tail_s": float(plan.tail_duration(V, tail_s)), "profile": kind}
     return (lambda keys: fn(maps, keys)), info
-
-
-def _smooth_source(maps, B):
-    nn = maps.xnodes.shape[-1]
-    nc = maps.sizes[-1]
-    return ("nodes", jnp.zeros((maps.dts.shape[0], nc * nn * 2, B)))
 
 
 def summarize(runs: dict, speeds, probe_names):
@@ -241,19 +224,9 @@ def summarize(runs: dict, speeds, probe_names):
     return out
 
 
-def _check_speeds(speeds, name="speeds"):
-    """Speeds as a 1-D float array, each finite and > 0, at least one."""
-    arr = np.atleast_1d(np.asarray(check_positive(name, speeds), float))
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name} must list at least one speed (m/s) in a 1-D list, got shape {arr.shape}")
-    return arr
-
-
 def _warn_resolution(guideway, vehicle, speeds, generator, tail_s, solver):
     """:func:`~maglev_jax.solvers.resolution.check_resolution` at the fastest speed, with the
     shortest wavelength the generator produces."""
-    from ..solvers.resolution import check_resolution
-
     lam = None
     if generator.psd is not None:
         lam = 2 * float(generator.dx) if isinstance(generator.psd, FilterPSD) else \
@@ -297,11 +270,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     Returns:
         :class:`MonteCarloResult`; ``stats`` is ``None`` if the study is not complete.
     """
-    from tqdm import tqdm
-
-    from .._version import __version__
-
-    speeds = _check_speeds(speeds)
+    speeds = check_speeds(speeds)
     n_realizations = check_int("realizations", n_realizations, 1)
     chunk_size = check_int("chunk_size", chunk_size, 1)
     seed = check_int("seed", seed, 0)
@@ -322,86 +291,83 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
              "histories": bool(histories), "engine": engine, **({"dx_m": float(dx)} if dx is not None else {}),
              **({"method": method} if engine == "fast" else {}),
              **(identity or {})}
-    out = None
-    if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        meta_path = out / "study.json"
-        if meta_path.exists():
-            if not resume:
-                raise ValueError(f"--out {str(out)!r} already holds a study; pass --resume to continue it "
-                                 "or choose another directory")
-            stored = json.loads(meta_path.read_text())
-            if stored.get("identity") != json.loads(json.dumps(ident)):
-                raise ValueError(f"--out {str(out)!r} holds a different study (parameters, speeds, realizations, "
-                                 "seed or chunk size differ); choose another directory")
-        else:
-            from ..io.files import run_metadata
-
-            meta = run_metadata(seed=seed, command="run_study")
-            atomic_write_text(meta_path, json.dumps({
-                "identity": ident, "maglev_jax_version": __version__, "jax_version": jax.__version__,
-                "diffrax_version": meta["diffrax_version"], "created": meta["created"], "metadata": meta},
-                indent=2))
-    elif resume:
-        raise ValueError("resume needs an output directory (--out DIR)")
-
-    fn = lambda V, k: run_metrics(guideway, vehicle, V, k, generator, tail_s=tail_s, probes=probes,  # noqa: E731
-                                  solver=solver, histories=histories)
-    batched = _batched(fn, n_dev) if engine == "diffrax" else None
-    fast_runners: dict[int, object] = {}
-
+    store = ChunkStore(out_dir, ident, meta_file="study.json", resume=resume, what="study",
+                       differ="parameters, speeds, realizations, seed or chunk size differ",
+                       header=_study_header(seed) if out_dir is not None else None)
+    if engine == "diffrax":
+        fn = lambda V, k: run_metrics(guideway, vehicle, V, k, generator, tail_s=tail_s, probes=probes,  # noqa: E731
+                                      solver=solver, histories=histories)
+        batched = _batched(fn, n_dev)
+        runner = lambda s: (lambda keys: batched(jnp.full((chunk_size,), speeds[s]), keys))  # noqa: E731
+    else:
+        runner = lambda s: fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator,  # noqa: E731
+                                             tail_s=tail_s, probes=probes, dx=dx, n_dev=n_dev,
+                                             histories=histories, method=method)[0]
     chunks = [(s, r0) for s in range(speeds.size) for r0 in range(0, n_realizations, chunk_size)]
+    t0 = time.perf_counter()
+    results, n_done = _run_chunks(store, chunks, runner, seed, n_realizations, chunk_size, max_chunks,
+                                  progress, f"Monte Carlo ({n_realizations} realizations x {speeds.size} speeds)")
+    wall = time.perf_counter() - t0
+    runs = _gather(results, chunks, speeds.size) if len(results) == len(chunks) else None
+    stats = None
+    if runs is not None:
+        n_p = runs["max_deflection_m"].shape[-1]
+        stats = summarize(runs, speeds, [f"probe_{k + 1}" for k in range(n_p)])
+    return MonteCarloResult(speeds=speeds, runs=runs, stats=stats, wall_s=wall, n_computed_chunks=n_done)
+
+
+def _study_header(seed) -> dict:
+    """The versions and provenance written beside a new study's identity."""
+    meta = run_metadata(seed=seed, command="run_study")
+    return {"maglev_jax_version": __version__, "jax_version": jax.__version__,
+            "diffrax_version": meta["diffrax_version"], "created": meta["created"], "metadata": meta}
+
+
+def _chunk_name(s: int, r0: int) -> str:
+    return f"chunk_s{s:03d}_r{r0:07d}"
+
+
+def _run_chunks(store: ChunkStore, chunks, runner, seed, n_realizations, chunk_size, max_chunks, progress, desc):
+    """Load the finished chunks, compute the others (at most ``max_chunks``), each
+    saved at once; ``runner(s)`` gives the batch function of speed ``s`` (built once).
+
+    Returns:
+        ``(results, n_done)``: chunk ``(s, r0)`` → arrays, and the chunks computed here.
+    """
     results: dict[tuple[int, int], dict] = {}
     todo = []
     for s, r0 in chunks:
-        path = out / f"chunk_s{s:03d}_r{r0:07d}.npz" if out is not None else None
-        if path is not None and path.exists():
-            with np.load(path) as z:
-                results[(s, r0)] = {k: z[k] for k in z.files}
+        res = store.load(_chunk_name(s, r0))
+        if res is None:
+            todo.append((s, r0))
         else:
-            todo.append((s, r0, path))
-
-    t0 = time.perf_counter()
+            results[(s, r0)] = res
+    runners: dict[int, object] = {}
     n_done = 0
-    bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", disable=not progress,
-               desc=f"Monte Carlo ({n_realizations} realizations x {speeds.size} speeds)", leave=True)
+    bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", disable=not progress, desc=desc,
+               leave=True)
     try:
-        for s, r0, path in todo:
+        for s, r0 in todo:
             if max_chunks is not None and n_done >= max_chunks:
                 break
             idx = np.arange(r0, min(r0 + chunk_size, n_realizations))
-            pad = np.concatenate([idx, np.full(chunk_size - idx.size, idx[-1])])
-            keys = realization_keys(seed, pad)
-            if engine == "fast":
-                if s not in fast_runners:
-                    fast_runners[s] = fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator, tail_s=tail_s,
-                                                        probes=probes, dx=dx, n_dev=n_dev, histories=histories,
-                                                        method=method)[0]
-                res = jax.device_get(fast_runners[s](keys))
-            else:
-                V = jnp.full((chunk_size,), speeds[s])
-                res = jax.device_get(batched(V, keys))
+            if s not in runners:
+                runners[s] = runner(s)
+            res = jax.device_get(runners[s](realization_keys(seed, pad_to(idx, chunk_size))))
             res = {k: np.asarray(v)[: idx.size] for k, v in res.items()}
-            if path is not None:
-                atomic_savez(path, **res)
+            store.save(_chunk_name(s, r0), res)
             results[(s, r0)] = res
             n_done += 1
             bar.update(1)
     finally:
         bar.close()
-    wall = time.perf_counter() - t0
+    return results, n_done
 
-    complete = len(results) == len(chunks)
-    runs = None
-    stats = None
-    if complete:
-        runs = {}
-        for k in results[chunks[0]]:
-            per_speed = []
-            for s in range(speeds.size):
-                per_speed.append(np.concatenate([results[(s, r0)][k] for ss, r0 in chunks if ss == s]))
-            runs[k] = np.stack(per_speed)
-        n_p = runs["max_deflection_m"].shape[-1]
-        stats = summarize(runs, speeds, [f"probe_{k + 1}" for k in range(n_p)])
-    return MonteCarloResult(speeds=speeds, runs=runs, stats=stats, wall_s=wall, n_computed_chunks=n_done)
+
+def _gather(results, chunks, n_speeds) -> dict:
+    """Every run's arrays, ``(n_speeds, n_realizations, ...)``, from the chunks."""
+    runs = {}
+    for k in results[chunks[0]]:
+        runs[k] = np.stack([np.concatenate([results[(s, r0)][k] for ss, r0 in chunks if ss == s])
+                            for s in range(n_speeds)])
+    return runs

@@ -38,6 +38,10 @@ from ..model.coupling import CoupledSystem
 from ..outputs.metrics import ride_index, rms
 from ..model.profiles import ProfileGenerator, realization_key, realization_keys
 from ..solvers.adaptive import SolverConfig, simulate
+from ..solvers.fast import build_maps, run_fast, run_maps, step_plan
+from ..model.irregularity import PeriodicProfile, periodic_profile
+from ..model.presets import paper_car, paper_suspension
+from ..studies.montecarlo import fast_chunk_runner
 
 __all__ = ["run_benchmark", "print_table"]
 
@@ -164,7 +168,7 @@ def run_benchmark(quick: bool = False, log=print) -> dict:
     # --- scaling -------------------------------------------------------------------------
     out["scaling"] = _scaling(quick, log)
 
-    # --- the fast engine (maglev_jax.solvers.engine) ------------------------------------------
+    # --- the fast engine (maglev_jax.solvers.fast) --------------------------------------------
     fast = _fast_section(quick, log, baseline_s)
     out["fast"] = fast
     out["diffrax_batched_s_per_sim"] = out["batched_s_per_sim"]
@@ -236,8 +240,6 @@ def _float32_child(quick, log):
 
 
 def _gradients(g, car, V, log):
-    from ..model.presets import paper_car, paper_suspension
-
     def ride(p, adjoint):
         sus = paper_suspension(kp=p[0], cp=p[1], ks=p[2], cs=p[3])
         solver = SolverConfig(adjoint=adjoint)
@@ -285,8 +287,6 @@ def _scaling(quick, log):
 
 
 def _fast_setup():
-    from ..studies.montecarlo import fast_chunk_runner
-
     cfg, g, car, gen = _mc_setup()
     return cfg, g, car, gen, fast_chunk_runner
 
@@ -356,9 +356,6 @@ def _fast_f32_child(quick, log, coef_path):
 def _fast_f32_entry(quick, coef_path):
     """Child-process part of the float32 measurement: timings of the batched runs,
     and the peak of realization 0 from its float64 coefficients cast to float32."""
-    from ..solvers.engine import build_maps, run_maps, step_plan
-    from ..model.irregularity import PeriodicProfile
-
     rows, info, _ = _fast_batched(quick, lambda m: print(m, file=sys.stderr), sizes=[64, 256] if quick else [256, 1024])
     z = np.load(coef_path)
     cfg, g, car, gen, _ = _fast_setup()
@@ -374,10 +371,6 @@ def _fast_f32_entry(quick, coef_path):
 
 
 def _fast_section(quick, log, baseline_s):
-    from ..solvers.engine import build_maps, run_fast, run_maps, step_plan
-    from ..model.irregularity import periodic_profile
-    from ..model.presets import paper_car, paper_suspension
-
     log("fast engine (fixed Gauss-Legendre gl6 steps in position, shared step maps, metrics in the scan) ...")
     cfg, g, car, gen, runner = _fast_setup()
     V, tail = cfg.speed, cfg.tail_s
@@ -482,9 +475,6 @@ def _fast_section(quick, log, baseline_s):
 
 
 def _fast_scaling(quick, log):
-    from ..solvers.engine import run_fast, step_plan
-    from ..studies.montecarlo import fast_chunk_runner
-
     cases = ([("modes", m, {"guideway": {"n_modes": m}}) for m in (5, 10, 20, 30, 40)]
              + [("spans", n, {"guideway": {"n_spans": n}}) for n in (1, 2, 4, 8)]
              + [("cars", n, {"vehicle": {"n_cars": n}}) for n in (1, 2, 4, 8)]

@@ -1,5 +1,7 @@
-"""The fast engine (maglev_jax/engine.py): step maps, order, agreement with the
+"""The fast engine (maglev_jax/solvers/fast): step maps, order, agreement with the
 adaptive diffrax solver, FFT-sampled periodic profiles, gradients."""
+
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -8,8 +10,10 @@ import numpy as np
 import pytest
 
 import maglev_jax as mj
-from maglev_jax.solvers import engine
+from maglev_jax.solvers import fast
 from maglev_jax.model.irregularity import CosineSum, PeriodicProfile, periodic_profile
+from maglev_jax.model.levitation import AbstractLevitation, NonlinearVehicleError
+from maglev_jax.outputs.metrics import ALIASES, METRICS
 from maglev_jax.outputs.response import grid_max
 
 V = 150.0
@@ -29,7 +33,7 @@ def psd():
 # --- the step map ----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("tab", [engine.RK4, engine.RK6, engine.GL6])
+@pytest.mark.parametrize("tab", [fast.RK4, fast.RK6, fast.GL6])
 def test_step_map_order_on_linear_scalar(tab):
     """``ż = λz + 1`` over one step: P → e^{λh}, the forcing column → (e^{λh} − 1)/λ,
     each with local error O(h^{p+1})."""
@@ -48,7 +52,7 @@ def _scalar_map(tab, lam, h):
     system with no coupling: ż₁ = z₂ (kinematic row), ż₂ = λ z₂ + 1."""
     A_acc = jnp.broadcast_to(jnp.array([[0.0, lam]]), (tab.nodes.size, 1, 2))
     F = jnp.broadcast_to(jnp.array([[0.0], [1.0]]), (tab.nodes.size, 2, 1))
-    M = np.asarray(engine._rk_map(tab, A_acc, F, jnp.asarray(h), 1, 0))
+    M = np.asarray(fast._rk_map(tab, A_acc, F, jnp.asarray(h), 1, 0))
     nn = tab.nodes.size
     return M[1, 1], M[1, 2:2 + nn].sum()
 
@@ -60,14 +64,14 @@ def test_gl6_keeps_an_undamped_oscillator_on_the_unit_circle(theta):
     growth), where the explicit RK6 grows beyond θ ≈ 0.5 and explodes at 5."""
     w = 2.0
     h = theta / w
-    A_acc = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (engine.GL6.nodes.size, 1, 2))
-    F = jnp.zeros((engine.GL6.nodes.size, 2, 1))
-    P = np.asarray(engine._rk_map(engine.GL6, A_acc, F, jnp.asarray(h), 1, 0))[:, :2]
+    A_acc = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (fast.GL6.nodes.size, 1, 2))
+    F = jnp.zeros((fast.GL6.nodes.size, 2, 1))
+    P = np.asarray(fast._rk_map(fast.GL6, A_acc, F, jnp.asarray(h), 1, 0))[:, :2]
     np.testing.assert_allclose(np.abs(np.linalg.eigvals(P)), 1.0, rtol=0, atol=1e-12)
     if theta <= 0.3:  # and the phase is right while the step resolves the period
         assert abs(np.angle(np.linalg.eigvals(P)).max() - theta) < 1e-6 * theta
-    A6 = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (engine.RK6.nodes.size, 1, 2))
-    P6 = np.asarray(engine._rk_map(engine.RK6, A6, jnp.zeros((engine.RK6.nodes.size, 2, 1)), jnp.asarray(h), 1, 0))
+    A6 = jnp.broadcast_to(jnp.array([[-w * w, 0.0]]), (fast.RK6.nodes.size, 1, 2))
+    P6 = np.asarray(fast._rk_map(fast.RK6, A6, jnp.zeros((fast.RK6.nodes.size, 2, 1)), jnp.asarray(h), 1, 0))
     if theta >= 5.0:
         assert np.abs(np.linalg.eigvals(P6[:, :2])).max() > 10.0
 
@@ -80,7 +84,7 @@ def test_hermite_max_is_exact_for_a_cubic():
         dt = 0.7
         s = np.linspace(0, dt, 200001)
         exact = p(s).max()
-        got = engine._hermite_max(p(0.0), p.deriv()(0.0), p(dt), p.deriv()(dt), dt)
+        got = fast._hermite_max(p(0.0), p.deriv()(0.0), p(dt), p.deriv()(dt), dt)
         assert abs(float(got) - exact) < 1e-9 * max(1.0, abs(exact))
 
 
@@ -89,7 +93,7 @@ def test_hermite_max_is_exact_for_a_cubic():
 
 def test_uniform_plan_on_the_paper_geometry(paper):
     g, car = paper
-    plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
+    plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     h = plan.uniform_h
     assert h is not None and h <= 0.05
     assert np.allclose(np.diff(plan.x), h, rtol=1e-12)
@@ -102,17 +106,17 @@ def test_uniform_plan_on_the_paper_geometry(paper):
 def test_plan_without_common_step():
     g = mj.multi_span([20.0, 31.7, 25.3], 35.6841e9, 0.5432, 3470.9, 0.006, n_modes=4)
     car = mj.paper_car()
-    plan = engine.step_plan(g, car, 0.1, tail_s=0.2, max_speed=100.0)
+    plan = fast.step_plan(g, car, 0.1, tail_s=0.2, max_speed=100.0)
     assert plan.uniform_h is None
     for x in np.concatenate([plan.offsets, 77.0 + plan.offsets]):
         assert np.min(np.abs(plan.x - x)) < 1e-9
     assert np.max(np.diff(plan.x)) <= 0.1 + 1e-12
     with pytest.raises(ValueError, match="no common step"):
-        engine.step_plan(g, car, 0.1, tail_s=0.2, max_speed=100.0, uniform=True)
+        fast.step_plan(g, car, 0.1, tail_s=0.2, max_speed=100.0, uniform=True)
     with pytest.raises(ValueError, match="engine.dx"):
-        engine.step_plan(g, car, -0.1, tail_s=0.2, max_speed=100.0)
+        fast.step_plan(g, car, -0.1, tail_s=0.2, max_speed=100.0)
     with pytest.raises(ValueError, match="engine.method"):
-        engine.run_fast(g, car, 100.0, dx=0.1, method="euler")
+        fast.run_fast(g, car, 100.0, dx=0.1, method="euler")
 
 
 # --- agreement with the adaptive solver ---------------------------------------------------
@@ -120,9 +124,9 @@ def test_plan_without_common_step():
 
 def test_smooth_paper_case_matches_diffrax(paper):
     g, car = paper
-    plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
+    plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.5), solver=TIGHT)
-    o = jax.jit(lambda: engine.run_fast(g, car, V, plan=plan))()
+    o = jax.jit(lambda: fast.run_fast(g, car, V, plan=plan))()
     rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
     assert np.all(rel < 1e-6), rel
     m = mj.ride_metrics(ref)
@@ -132,6 +136,15 @@ def test_smooth_paper_case_matches_diffrax(paper):
     assert abs(float(o["air_gap_variation_peak_m"]) / float(m["air_gap_variation_peak"]) - 1) < 1e-4
     assert np.allclose(o["daf"], np.asarray(ref.daf()), rtol=1e-6)
     assert bool(o["success"])
+    # one output path: every ride metric under the same name, from the same formulas (the
+    # peaks at the step nodes, which include every entry and exit instant where the car-body
+    # jerk and the frame accelerations jump, against the adaptive run's saved instants)
+    for k, tol in (("car_end_accel_rms_m_s2", 5e-6), ("pitch_accel_rms_rad_s2", 5e-6), ("frame_accel_rms_m_s2", 5e-6),
+                   ("car_body_accel_peak_m_s2", 1e-4), ("car_body_accel_peak_g", 1e-4),
+                   ("car_end_accel_peak_m_s2", 5e-4), ("car_end_accel_peak_g", 5e-4),
+                   ("frame_accel_peak_m_s2", 5e-4), ("frame_accel_peak_g", 5e-4)):
+        assert abs(float(o[k]) / float(m[k]) - 1) < tol, (k, float(o[k]), float(m[k]))
+    assert float(o["pitch_accel_rms"][0]) == float(o["pitch_accel_rms_rad_s2"])  # the former per-body name
 
 
 def test_gl6_step_is_not_limited_by_the_top_mode():
@@ -139,27 +152,27 @@ def test_gl6_step_is_not_limited_by_the_top_mode():
     is 9 times the explicit RK6's default step (6 times its stability bound), and
     the peak deflection still agrees with a tight adaptive solution to 1e-6."""
     g, car = mj.paper_guideway(n_spans=2, n_modes=20), mj.paper_car()
-    dx = engine.default_dx(g, V)
+    dx = fast.default_dx(g, V)
     w_max = float(np.max(np.asarray(g.frequencies())))
-    assert dx > 9 * engine.default_dx(g, V, method="rk6")
-    assert w_max * dx / V > 6 * engine.STABLE_THETA["rk6"]
-    plan = engine.step_plan(g, car, dx, tail_s=0.1, max_speed=V)
-    o = jax.jit(lambda: engine.run_fast(g, car, V, tail_s=0.1, plan=plan))()
+    assert dx > 9 * fast.default_dx(g, V, method="rk6")
+    assert w_max * dx / V > 6 * fast.STABLE_THETA["rk6"]
+    plan = fast.step_plan(g, car, dx, tail_s=0.1, max_speed=V)
+    o = jax.jit(lambda: fast.run_fast(g, car, V, tail_s=0.1, plan=plan))()
     ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.1),
                       solver=mj.SolverConfig(rtol=1e-11, atol=1e-15, n_save=2001))
     rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
     assert np.all(rel < 1e-6), rel
     with pytest.raises(ValueError, match="engine.dx gives"):
-        engine.build_maps(g, car, V, tail_s=0.1, plan=plan, method="rk6")
+        fast.build_maps(g, car, V, tail_s=0.1, plan=plan, method="rk6")
 
 
 def test_rough_periodic_profile_matches_diffrax(paper, psd):
     g, car = paper
-    plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
+    plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     n_fft = 4096
     prof = periodic_profile(jax.random.PRNGKey(7), psd, n_fft * plan.uniform_h)
-    maps = jax.jit(lambda: engine.build_maps(g, car, V, plan=plan))()
-    o = jax.jit(engine.run_maps)(maps, prof)
+    maps = jax.jit(lambda: fast.build_maps(g, car, V, plan=plan))()
+    o = jax.jit(fast.run_maps)(maps, prof)
     ref = mj.simulate(g, car, V, irregularity=prof, tail_s=plan.tail_duration(V, 0.5),
                       solver=mj.SolverConfig(rtol=1e-12, atol=1e-16, n_save=20001))
     rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
@@ -168,15 +181,19 @@ def test_rough_periodic_profile_matches_diffrax(paper, psd):
     # the FFT path equals evaluating the same function at every node
     cos = CosineSum(jnp.hypot(prof.coef_re, prof.coef_im), jnp.asarray(prof.wavenumbers()),
                     jnp.arctan2(prof.coef_im, prof.coef_re))
-    og = jax.jit(engine.run_maps)(maps, cos)
+    og = jax.jit(fast.run_maps)(maps, cos)
     assert np.allclose(o["max_deflection_m"], og["max_deflection_m"], rtol=1e-12)
     assert abs(float(o["ride_index"]) / float(og["ride_index"]) - 1) < 1e-12
+    # the smooth batch equals the smooth run
+    o0, os_ = jax.jit(fast.run_maps)(maps), jax.jit(lambda m: fast.run_smooth(m, 2))(maps)
+    for k in FAST_KEYS:
+        np.testing.assert_allclose(np.asarray(os_[k][1]), np.asarray(o0[k]), rtol=1e-12, err_msg=k)
     # a batch laid out batch-last equals the runs one by one
     keys = jax.random.split(jax.random.PRNGKey(1), 3)
     profs = jax.vmap(lambda k: periodic_profile(k, psd, n_fft * plan.uniform_h))(keys)
-    ob = jax.jit(engine.run_batch)(maps, profs)
+    ob = jax.jit(fast.run_batch)(maps, profs)
     for i in range(3):
-        oi = jax.jit(engine.run_maps)(maps, jax.tree_util.tree_map(lambda a: a[i], profs))
+        oi = jax.jit(fast.run_maps)(maps, jax.tree_util.tree_map(lambda a: a[i], profs))
         assert np.allclose(ob["max_deflection_m"][i], oi["max_deflection_m"], rtol=1e-13)
         assert abs(float(ob["ride_index"][i]) / float(oi["ride_index"]) - 1) < 1e-13
 
@@ -190,8 +207,8 @@ def test_convergence_order_of_the_histories(paper, method, dxs):
     car = paper[1]
     errs = []
     for dx in dxs:
-        plan = engine.step_plan(g, car, dx, tail_s=0.0)
-        o = jax.jit(lambda plan=plan: engine.run_fast(g, car, V, tail_s=0.0, plan=plan, histories=True,
+        plan = fast.step_plan(g, car, dx, tail_s=0.0)
+        o = jax.jit(lambda plan=plan: fast.run_fast(g, car, V, tail_s=0.0, plan=plan, histories=True,
                                                       method=method))()
         ref = mj.simulate(g, car, V, tail_s=0.0, solver=mj.SolverConfig(method="dopri8", rtol=1e-13, atol=1e-17,
                                                                           n_save=plan.x.size))
@@ -216,9 +233,9 @@ def test_other_models_match_diffrax(case):
         speed, tail, dx = 110.0, 0.3, 0.05
     prof = CosineSum(jnp.array([1e-3, 4e-4]), jnp.array([0.31, 1.7]), jnp.array([0.2, 1.1]))
     irr = None if case == "moving-forces" else prof
-    plan = engine.step_plan(g, veh, dx, tail_s=tail, max_speed=speed)
+    plan = fast.step_plan(g, veh, dx, tail_s=tail, max_speed=speed)
     ref = mj.simulate(g, veh, speed, irregularity=irr, tail_s=plan.tail_duration(speed, tail), solver=TIGHT)
-    o = jax.jit(lambda: engine.run_fast(g, veh, speed, irr, tail_s=tail, plan=plan))()
+    o = jax.jit(lambda: fast.run_fast(g, veh, speed, irr, tail_s=tail, plan=plan))()
     rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
     assert np.all(rel < 1e-6), rel
     if case != "moving-forces":
@@ -229,12 +246,12 @@ def test_other_models_match_diffrax(case):
 
 def test_gradients_match_finite_differences(paper):
     g0, _ = paper
-    plan = engine.step_plan(g0, mj.paper_car(), 0.1, tail_s=0.2, max_speed=V)
+    plan = fast.step_plan(g0, mj.paper_car(), 0.1, tail_s=0.2, max_speed=V)
 
     def f(p):
         g = eqx.tree_at(lambda m: m.elastic_modulus, mj.paper_guideway(n_spans=2, n_modes=4), p[0])
         car = mj.paper_car(suspension=mj.paper_suspension(ks=p[1], cs=p[2]))
-        o = engine.run_fast(g, car, p[3], tail_s=0.2, plan=plan)
+        o = fast.run_fast(g, car, p[3], tail_s=0.2, plan=plan)
         return jnp.stack([o["ride_index"], o["max_deflection_m"][1]])
 
     p0 = jnp.array([35.6841e9, 170300.0, 21150.0, 140.0])
@@ -251,11 +268,67 @@ def test_partial_gap_rate_matches_diffrax():
     """The fast engine steps the same linear rows (coupling.accel_rows) with the
     paper's partial gap rate: it agrees with the adaptive solver there too."""
     g, car = mj.paper_guideway(n_spans=2, n_modes=10), mj.paper_car(gap_rate="partial")
-    plan = engine.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
+    plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.5), solver=TIGHT)
-    o = jax.jit(lambda: engine.run_fast(g, car, V, plan=plan))()
+    o = jax.jit(lambda: fast.run_fast(g, car, V, plan=plan))()
     assert np.all(np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1) < 1e-6)
     assert abs(float(o["ride_index"]) / float(mj.ride_index(ref)) - 1) < 5e-6
+
+
+# --- one output path, linear vehicles only ---------------------------------------------
+
+FAST_KEYS = ("max_deflection_m", "daf", "ride_index", "car_body_accel_peak_g", "frame_accel_rms_m_s2", "success")
+UNITS = {"_m": "m", "_m_s2": "m/s^2", "_rad_s2": "rad/s^2", "_g": "g"}
+
+
+def test_metric_registry_names_carry_their_units():
+    assert fast.FAST_METRICS == tuple(METRICS)
+    for name, (unit, text) in METRICS.items():
+        assert text and unit
+        if name in ("daf", "ride_index"):
+            continue
+        suffix = max((s for s in UNITS if name.endswith(s)), key=len)
+        assert UNITS[suffix] == unit, name
+    assert set(ALIASES.values()) <= set(METRICS)
+
+
+def test_both_engines_return_the_registry_keys():
+    """The adaptive metrics and the fast engine's accumulated ones carry the same names
+    (and the sprung mass, without frames, NaN for the frame metrics in both)."""
+    g, veh, V = mj.yang_yau_case(n_modes=4)
+    plan = fast.step_plan(g, veh, 0.1, tail_s=0.1, max_speed=V)
+    o = jax.jit(lambda: fast.run_fast(g, veh, V, tail_s=0.1, plan=plan))()
+    ref = mj.simulate(g, veh, V, tail_s=plan.tail_duration(V, 0.1), solver=mj.SolverConfig(n_save=2001))
+    m = mj.ride_metrics(ref)
+    ride = set(METRICS) - {"max_deflection_m", "static_deflection_m", "daf"}
+    assert set(m) == ride | set(ALIASES)
+    assert set(o) == set(METRICS) | {"pitch_accel_rms", "n_steps", "success"}
+    for old, new in ALIASES.items():
+        assert np.array_equal(np.asarray(m[old]), np.asarray(m[new]), equal_nan=True), old
+    for k in ("frame_accel_rms_m_s2", "frame_accel_peak_m_s2", "frame_accel_peak_g"):
+        assert np.isnan(float(o[k])) and np.isnan(float(m[k]))
+    assert float(o["pitch_accel_rms_rad_s2"]) == 0.0 == float(m["pitch_accel_rms_rad_s2"])
+    assert abs(float(o["car_end_accel_rms_m_s2"]) / float(o["car_body_accel_rms_m_s2"]) - 1) < 1e-15
+    assert abs(float(o["car_body_accel_rms_m_s2"]) / float(m["car_body_accel_rms_m_s2"]) - 1) < 1e-3
+
+
+class _Cubic(AbstractLevitation):
+    """A nonlinear law (a hardening spring) for the refusal test."""
+
+    stiffness: jax.Array
+    is_linear: ClassVar[bool] = False
+
+    def force(self, gap, gap_rate, velocity):
+        return self.stiffness * gap * (1.0 + (gap / 1e-3) ** 2)
+
+
+def test_fast_engine_refuses_a_nonlinear_vehicle():
+    g, lin, V = mj.yang_yau_case(n_modes=4)
+    veh = mj.SprungMass(lin.mass, lin.stiffness, lin.damping, levitation=_Cubic(jnp.array([lin.stiffness])))
+    with pytest.raises(NonlinearVehicleError, match="the fast engine.*adaptive solver"):
+        fast.step_plan(g, veh, 0.1, tail_s=0.1, max_speed=V)
+    with pytest.raises(NonlinearVehicleError, match="the fast engine"):
+        fast.run_fast(g, veh, V, tail_s=0.1, dx=0.1)
 
 
 # --- periodic profiles -----------------------------------------------------------------
@@ -286,7 +359,7 @@ def test_periodic_profile_fft_equals_direct_sum_and_variance(psd):
 def test_non_finite_input_is_a_failure_flag_not_a_number(paper):
     g, car = paper
     # traced amplitudes skip the constructor's finiteness check, as inside a study
-    run = jax.jit(lambda a: engine.run_fast(g, car, V, CosineSum(a, jnp.array([0.5]), jnp.array([0.0])), dx=0.05,
+    run = jax.jit(lambda a: fast.run_fast(g, car, V, CosineSum(a, jnp.array([0.5]), jnp.array([0.0])), dx=0.05,
                                             tail_s=0.1))
     assert bool(run(jnp.array([1e-3]))["success"])
     o = run(jnp.array([jnp.inf]))
