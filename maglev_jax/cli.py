@@ -66,7 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("montecarlo", help="roughness Monte Carlo over speeds x realizations")
     _add_common(p)
-    p.add_argument("--speeds", metavar="LIST", help="comma-separated speeds in m/s (default: simulation.speed)")
+    p.add_argument("--speeds", metavar="LIST",
+                   help="comma-separated speeds or start:stop:step in m/s (default: simulation.speed)")
     p.add_argument("--realizations", type=int, default=100, metavar="N", help="profiles per speed (100)")
     p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides roughness.seed)")
     p.add_argument("--chunk-size", type=int, default=None, metavar="C",

@@ -149,8 +149,7 @@ class CoupledSystem(eqx.Module):
         if veh.has_dofs:
             idx = np.asarray(veh.contact_dof)
             if veh.is_linear:  # −B F = B u − B diag(k_p, c_p) Bᵀ (Y, Ẏ), u of eq. (35)
-                k, c = veh.levitation.linear_coefficients()
-                u = k * (y + s) + c * (yd + sd)
+                u = veh.levitation.track_input(y, yd, s, sd)
             else:  # M Ÿ + C Ẏ + K Y = −B F
                 u = -F
             rhs = jnp.zeros(veh.n_dof).at[idx].add(u) - self.damping_matrix @ Yd - self.stiffness_matrix @ Y

@@ -16,7 +16,10 @@ The paper's law (:class:`LinearPrimary`) is the spring–damper
 
 linear in the state: the fast fixed-step engine, the frequency-domain transfer
 function and the rigid-track state space use its coefficients
-(:meth:`AbstractLevitation.linear_coefficients`). A nonlinear law (the
+(:meth:`AbstractLevitation.linear_coefficients`), its guideway-side input ``u`` of
+the paper's eq. (35) (:meth:`~AbstractLevitation.track_input`) and its frequency
+response ``k + iωc`` (:meth:`~AbstractLevitation.frequency_response`), all defined
+here from those coefficients. A nonlinear law (the
 electromagnet of MODEL.md section 8) declares ``is_linear = False``; those tools
 then refuse the vehicle (:func:`require_linear`) and the adaptive solver
 (:func:`~maglev_jax.solvers.adaptive.simulate`) integrates it.
@@ -76,6 +79,25 @@ class AbstractLevitation(eqx.Module):
         """
         raise NonlinearVehicleError(f"{type(self).__name__} is a nonlinear levitation law: it has no constant "
                                     "stiffness and damping")
+
+    def track_input(self, y, yd, s, sd):
+        """A linear law's guideway-side part, ``u_i = k_i (y_i + s_i) + c_i (ẏ_i + ṡ_i)``
+        (the paper's eq. 35): ``F_i = k_i z_i + c_i ż_i − u_i``.
+
+        Arguments:
+            y, yd: guideway deflection at the contacts and its rate (m, m/s).
+            s, sd: irregularity at the contacts and its rate (m, m/s).
+
+        Returns:
+            ``u`` (N), ``(n_c,)``.
+        """
+        k, c = self.linear_coefficients()
+        return k * (y + s) + c * (yd + sd)
+
+    def frequency_response(self, omega):
+        """A linear law's force per unit gap at circular frequency ``omega``: ``k + iω c``."""
+        k, c = self.linear_coefficients()
+        return k + 1j * omega * c
 
     def small_signal(self, n_contacts: int):
         """The law linearised at static equilibrium (``e = ė = ż = 0``):

@@ -42,7 +42,6 @@ def body_accel_transfer(vehicle, omega, speed, body: int = 0):
     sys = require_linear(assemble(vehicle), "the frequency-domain transfer function",
                          "the adaptive solver (maglev_jax.simulate) with a sampled profile")
     M, C, K = sys.rigid_track_matrices()
-    kp, cp = sys.levitation.linear_coefficients()
     omega = jnp.asarray(omega, float)
     B = sys.input_matrix()
     out = np.zeros(sys.n_dof)
@@ -50,7 +49,7 @@ def body_accel_transfer(vehicle, omega, speed, body: int = 0):
 
     def one(w):
         Z = K - w**2 * M + 1j * w * C
-        u = (kp + 1j * w * cp) * jnp.exp(-1j * w * sys.offsets / speed)
+        u = sys.levitation.frequency_response(w) * jnp.exp(-1j * w * sys.offsets / speed)
         Y = jnp.linalg.solve(Z, B @ u)
         return -(w**2) * (jnp.asarray(out) @ Y)
 
