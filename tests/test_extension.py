@@ -190,3 +190,31 @@ def test_incomplete_guideway_is_refused_at_construction():
 
     with pytest.raises(TypeError, match="abstract"):
         NoShapes()
+
+
+def test_registered_guideway_and_vehicle_types_are_selectable_from_a_parameter_file(monkeypatch):
+    """``register_guideway`` / ``register_vehicle`` make a type nameable in ``[guideway]`` /
+    ``[vehicle]``."""
+    from maglev_jax.io import registry
+
+    # the names are removed again after the test (monkeypatch restores the absent keys)
+    monkeypatch.setitem(registry.GUIDEWAY_TYPES, "one-mode", None)
+    monkeypatch.setitem(registry.VEHICLE_TYPES, "cubic-car", None)
+    registry.register_guideway("one-mode", lambda gw: OneModeBeam(
+        jnp.asarray(float(gw["span_length"])), jnp.asarray(gw["elastic_modulus"] * gw["second_moment"]),
+        jnp.asarray(gw["mass_per_length"]), jnp.asarray(gw["damping_ratio"])))
+    registry.register_vehicle("cubic-car", {"length", "car_mass", "pitch_inertia", "frame_mass_total"},
+                              lambda v, suspension, gap_rate: mj.MaglevCar(
+                                  length=v["length"], car_mass=v["car_mass"], pitch_inertia=v["pitch_inertia"],
+                                  frame_mass_total=v["frame_mass_total"], suspension=suspension(),
+                                  levitation=CubicSpring(jnp.full(4, 2.95e7), jnp.full(4, 5.375e5), jnp.zeros(4))),
+                              uses_suspension=True)
+    cfg = mj.Config.from_dict({"guideway": {"type": "one-mode", "n_spans": 1},
+                               "vehicle": {"type": "cubic-car", "car_mass": 30000.0}})
+    g, v = cfg.build()
+    assert isinstance(g, OneModeBeam) and float(g.length) == 24.768
+    assert isinstance(v.levitation, CubicSpring) and float(v.car_mass) == 30000.0
+    with pytest.raises(ValueError, match="guideway.type must be one of .*one-mode"):
+        mj.Config.from_dict({"guideway": {"type": "nope"}})
+    with pytest.raises(ValueError, match="vehicle.mass does not apply to vehicle.type = 'cubic-car'"):
+        mj.Config.from_dict({"vehicle": {"type": "cubic-car", "mass": 1.0}})
