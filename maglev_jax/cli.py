@@ -16,6 +16,7 @@ import json
 import sys
 import time
 import warnings
+from pathlib import Path
 
 from .model.profiles import realization_key
 from .studies.speeds import parse_speeds
@@ -240,8 +241,6 @@ def cmd_montecarlo(args) -> int:
            "n_failed": int(sum(e["n_failed"] for e in res.stats)),
            "maglev_jax_version": __version__, "jax_version": jax_version(), "metadata": meta}
     if args.out:
-        from pathlib import Path
-
         atomic_write_json(Path(args.out, "results.json"), out)
         atomic_savez(Path(args.out, "runs.npz"), metadata=meta, speeds=np.asarray(speeds), **res.runs)
     for e in res.stats:
@@ -262,8 +261,6 @@ def _short_list(items, n=10):
 
 
 def cmd_sweep(args) -> int:
-    from pathlib import Path
-
     cfg = _load(args)
     try:
         speeds = parse_speeds(args.speeds)
@@ -344,8 +341,6 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_optimize(args) -> int:
-    from pathlib import Path
-
     cfg = _load(args)
     if args.realizations < 1:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
@@ -357,6 +352,7 @@ def cmd_optimize(args) -> int:
         raise InputError("--objective rough needs roughness.model other than 'smooth' in the parameter file")
     if cfg.data["vehicle"]["type"] != "maglev-car":
         raise InputError(f"optimize needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
+    _prepare_out(args)
     try:
         res = optimize_suspension(cfg, method=args.method, objective=args.objective, realizations=args.realizations,
                                   design=args.design, max_iterations=args.max_iterations, metric=args.metric,
@@ -366,16 +362,16 @@ def cmd_optimize(args) -> int:
     out = res.to_dict()
     if args.out:
         d = Path(args.out)
-        d.mkdir(parents=True, exist_ok=True)
         r0, r1 = resimulate(res, "initial"), resimulate(res, "final")
-        full = {**res.to_dict(history=True), "reductions_pct": response_reductions(r0, r1)}
-        (d / "result.json").write_text(json.dumps(full, indent=2) + "\n")
-        (d / "table.md").write_text(optimization_table_md(res))
-        (d / "params_final.toml").write_text(res.config_final().to_toml())
+        full = {**res.to_dict(history=True), "reductions_pct": response_reductions(r0, r1),
+                "metadata": _metadata(cfg, "optimize")}
+        atomic_write_json(d / "result.json", full)
+        atomic_write_text(d / "table.md", optimization_table_md(res))
+        atomic_write_text(d / "params_final.toml", res.config_final().to_toml())
         plot_optimization_history(res, d / "history.png")
         plot_before_after(r0, r1, d)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps_json(out), end="")
     else:
         print(optimization_table_md(res), end="")
         print(f"  {res.message}")
@@ -402,8 +398,6 @@ def cmd_reproduce(args) -> int:
     except OSError as e:
         raise InputError(f"--out {args.out!r}: {e.strerror or e}") from None
     if args.json:
-        from pathlib import Path
-
         print(Path(args.out, "report.json").read_text(), end="")
     else:
         print(f"wrote {len(rep['figures'])} figures, report.md and report.json in {args.out} "

@@ -357,6 +357,9 @@ def test_cli_optimize_json_and_out(tmp_path, capsys):
         assert (out / name).stat().st_size > 0, name
     full = json.loads((out / "result.json").read_text())
     assert len(full["history"]) == d["n_iterations"] + 1 and "reductions_pct" in full
+    # written atomically (no temporary file left) with the provenance of every output file
+    assert full["metadata"]["command"] == "maglev-jax optimize" and "maglev_jax_version" in full["metadata"]
+    assert not [f for f in out.iterdir() if f.name.startswith(".") or f.suffix == ".tmp"]
     # the written parameter file re-simulates to objective_final
     rc = cli.main(["simulate", "--params", str(out / "params_final.toml"), "--json"])
     assert rc == 0
