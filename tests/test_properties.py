@@ -166,7 +166,7 @@ def energy(sys, state):
     """``½ Σ M_k (q̇_k² + ω_k² q_k²) + ½ Ẏᵀ M Ẏ + ½ Yᵀ K Y`` (the primary springs,
     on the frame diagonal of ``K``, act against fixed ground when the contacts are
     off the beam)."""
-    q, qd, Y, Yd = state
+    q, qd, Y, Yd, _ = state
     g, v = sys.guideway, sys.vehicle
     beam = 0.5 * jnp.sum(g.modal_masses() * (qd**2 + g.frequencies() ** 2 * q**2))
     M, _, K = v.rigid_track_matrices()
@@ -193,7 +193,7 @@ def test_zero_damping_no_load_conserves_energy(E, m, kp, ks, seed):
     sys = CoupledSystem(g, car, 100.0)
     rng = np.random.default_rng(seed)
     n, nv = g.n_modes, sys.vehicle.n_dof
-    state0 = tuple(jnp.asarray(rng.normal(size=k) * s) for k, s in ((n, 1e-3), (n, 1e-2), (nv, 1e-3), (nv, 1e-2)))
+    state0 = tuple(jnp.asarray(rng.normal(size=k) * s) for k, s in ((n, 1e-3), (n, 1e-2), (nv, 1e-3), (nv, 1e-2))) + (jnp.zeros(0),)
     e = np.asarray(_free_vibration(sys, state0))
     assert e[0] > 0
     assert np.max(np.abs(e / e[0] - 1.0)) < 1e-8

@@ -35,7 +35,7 @@ from .vehicle import VehicleSystem, assemble
 
 __all__ = ["CoupledSystem", "State", "accel_rows"]
 
-State = tuple  # (q, q̇, Y, Ẏ)
+State = tuple  # (q, q̇, Y, Ẏ, w): modes, vehicle DOFs, the levitation law's internal states
 
 
 class CoupledSystem(eqx.Module):
@@ -72,10 +72,16 @@ class CoupledSystem(eqx.Module):
     def n_modes(self) -> int:
         return self.guideway.n_modes
 
+    @property
+    def n_law_states(self) -> int:
+        """Internal states of the levitation law (the coil currents of a finite current loop; 0 for the linear law)."""
+        veh = self.vehicle
+        return veh.levitation.state_size(veh.n_contacts) if veh.has_dofs else 0
+
     def initial_state(self) -> State:
-        """Everything at rest in static equilibrium (MODEL.md section 4)."""
+        """Everything at rest in static equilibrium (MODEL.md section 4): ``(q, q̇, Y, Ẏ, w)`` all zero."""
         n, nv = self.n_modes, self.vehicle.n_dof
-        return (jnp.zeros(n), jnp.zeros(n), jnp.zeros(nv), jnp.zeros(nv))
+        return (jnp.zeros(n), jnp.zeros(n), jnp.zeros(nv), jnp.zeros(nv), jnp.zeros(self.n_law_states))
 
     def contact_positions(self, t):
         return self.speed * t - self.vehicle.offsets
@@ -101,7 +107,7 @@ class CoupledSystem(eqx.Module):
 
         Arguments:
             t: time (s).
-            state: ``(q, q̇, Y, Ẏ)``.
+            state: ``(q, q̇, Y, Ẏ, w)``.
             on: optional on-beam mask per contact (see :meth:`on_guideway`).
 
         Returns:
@@ -109,8 +115,12 @@ class CoupledSystem(eqx.Module):
             its time derivative (total, or partial with ``gap_rate == "partial"``),
             irregularity and its time derivative, each ``(n_c,)``.
         """
-        q, qd, _, _ = state
-        x = self.contact_positions(t)
+        return self.kinematics_at(self.contact_positions(t), state, on)
+
+    def kinematics_at(self, x, state, on=None):
+        """:meth:`contact_kinematics` with the contacts at given positions ``x`` (m), ``(n_c,)``
+        (the speed still enters the rates: ``ẏ_i`` and ``ṡ_i = V h'``)."""
+        q, qd = state[0], state[1]
         phi, dphi = self.guideway.mode_shapes(x, on)
         y = phi @ q
         yd = phi @ qd
@@ -119,16 +129,36 @@ class CoupledSystem(eqx.Module):
         h, dh = self.irregularity(x)
         return phi, y, yd, h, self.speed * dh
 
+    def law_inputs(self, state, y, yd, s, sd):
+        """What the levitation law sees at each contact: ``(e, ė, ż, w)`` with
+        ``e_i = z_i − y_i − s_i``, its rate, the contact DOF's velocity and the law's state."""
+        Y, Yd, w = state[2], state[3], state[4]
+        idx = np.asarray(self.vehicle.contact_dof)
+        z, zd = Y[idx], Yd[idx]
+        return z - y - s, zd - yd - sd, zd, w
+
     def primary_force(self, state, y, yd, s, sd):
-        """The levitation law at each contact, ``F_i(e_i, ė_i, ż_i)`` with
-        ``e_i = z_i − y_i − s_i`` (0 for moving forces)."""
-        _, _, Y, Yd = state
+        """The levitation law at each contact, ``F_i(e_i, ė_i, ż_i; w)`` (0 for moving forces)."""
         veh = self.vehicle
         if not veh.has_dofs:
             return jnp.zeros_like(y)
-        idx = np.asarray(veh.contact_dof)
-        z, zd = Y[idx], Yd[idx]
-        return veh.levitation.force(z - y - s, zd - yd - sd, zd)
+        e, ed, zd, w = self.law_inputs(state, y, yd, s, sd)
+        # a law without internal states may define force(gap, gap_rate, velocity) only
+        return veh.levitation.force(e, ed, zd, w) if self.n_law_states else veh.levitation.force(e, ed, zd)
+
+    def law_rate(self, state, y, yd, s, sd):
+        """Time derivative of the levitation law's internal state ``w`` (empty without states)."""
+        if not self.n_law_states:
+            return state[4]
+        e, ed, zd, w = self.law_inputs(state, y, yd, s, sd)
+        return self.vehicle.levitation.state_rate(w, e, ed, zd)
+
+    def law_outputs(self, state, y, yd, s, sd) -> dict:
+        """The law's extra per-contact histories (an electromagnet's current and gap; none for the linear law)."""
+        if not self.vehicle.has_dofs:
+            return {}
+        e, ed, zd, w = self.law_inputs(state, y, yd, s, sd)
+        return self.vehicle.levitation.outputs(w if self.n_law_states else None, e, ed, zd)
 
     def accelerations(self, t, state, on=None):
         """Modal and vehicle accelerations, and the contact quantities behind them.
@@ -137,11 +167,17 @@ class CoupledSystem(eqx.Module):
             t, state, on: as :meth:`contact_kinematics`.
 
         Returns:
-            ``(qdd, Ydd, aux)`` with ``aux`` a dict of ``y``, ``yd``, ``s``, ``F``.
+            ``(qdd, Ydd, aux)`` with ``aux`` a dict of ``y``, ``yd``, ``s``, ``sd``, ``F``
+            and ``w_rate`` (the law's state rate).
         """
-        q, qd, Y, Yd = state
+        return self.accelerations_at(self.contact_positions(t), state, on)
+
+    def accelerations_at(self, x, state, on=None):
+        """:meth:`accelerations` with the contacts at given positions ``x`` (m): the
+        vehicle frozen there (the stability analysis, :mod:`maglev_jax.solvers.stability`)."""
+        q, qd, Y, Yd = state[:4]
         veh = self.vehicle
-        phi, y, yd, s, sd = self.contact_kinematics(t, state, on)
+        phi, y, yd, s, sd = self.kinematics_at(x, state, on)
         F = self.primary_force(state, y, yd, s, sd)
         g = self.guideway
         omega = g.frequencies()
@@ -156,13 +192,17 @@ class CoupledSystem(eqx.Module):
             Ydd = self.mass_inverse @ rhs
         else:
             Ydd = jnp.zeros(0)
-        return qdd, Ydd, {"y": y, "yd": yd, "s": s, "F": F}
+        wd = self.law_rate(state, y, yd, s, sd)
+        return qdd, Ydd, {"y": y, "yd": yd, "s": s, "sd": sd, "F": F, "w_rate": wd}
 
     def vector_field(self, t, state, on=None):
-        """``d/dt (q, q̇, Y, Ẏ)`` for diffrax (``args`` is the on-beam mask)."""
-        _, qd, _, Yd = state
-        qdd, Ydd, _ = self.accelerations(t, state, on)
-        return (qd, qdd, Yd, Ydd)
+        """``d/dt (q, q̇, Y, Ẏ, w)`` for diffrax (``args`` is the on-beam mask)."""
+        return self.vector_field_at(self.contact_positions(t), state, on)
+
+    def vector_field_at(self, x, state, on=None):
+        """:meth:`vector_field` with the contacts frozen at positions ``x`` (m)."""
+        qdd, Ydd, aux = self.accelerations_at(x, state, on)
+        return (state[1], qdd, state[3], Ydd, aux["w_rate"])
 
 
 def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):

@@ -24,10 +24,20 @@ electromagnet of MODEL.md section 8) declares ``is_linear = False``; those tools
 then refuse the vehicle (:func:`require_linear`) and the adaptive solver
 (:func:`~maglev_jax.solvers.adaptive.simulate`) integrates it.
 
+A law may carry internal states of its own (the coil currents of the
+electromagnet, :mod:`maglev_jax.model.ems`): it declares how many
+(:meth:`~AbstractLevitation.state_size`), their rate
+(:meth:`~AbstractLevitation.state_rate`) and receives them in
+:meth:`~AbstractLevitation.force`; the coupled state is then
+``(q, q̇, Y, Ẏ, w)`` with ``w`` the laws' states (empty for the linear law). A law
+that needs the static load of its contacts (the electromagnet's equilibrium
+current) receives it when the vehicle is assembled (:meth:`~AbstractLevitation.bind`).
+
 To add a law: subclass :class:`AbstractLevitation`, set ``is_linear`` and write
 :meth:`~AbstractLevitation.force` (and, for a linear law,
-:meth:`~AbstractLevitation.linear_coefficients`); pass it to a vehicle as
-``levitation=`` (see docs/architecture.md).
+:meth:`~AbstractLevitation.linear_coefficients`; for internal states,
+:meth:`~AbstractLevitation.state_size` and :meth:`~AbstractLevitation.state_rate`);
+pass it to a vehicle as ``levitation=`` (see docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -58,7 +68,7 @@ class AbstractLevitation(eqx.Module):
     is_linear: eqx.AbstractClassVar[bool]
 
     @abc.abstractmethod
-    def force(self, gap, gap_rate, velocity):
+    def force(self, gap, gap_rate, velocity, state=None):
         """Force over the static load at each contact (N, positive: pulls the
         guideway down and the vehicle up, MODEL.md's sign of ``F_i``).
 
@@ -66,10 +76,32 @@ class AbstractLevitation(eqx.Module):
             gap: air-gap variation ``e_i = z_i − y_i − s_i`` (m), ``(n_c,)``.
             gap_rate: its rate ``ė_i`` (m/s), ``(n_c,)``.
             velocity: the contact DOF's absolute velocity ``ż_i`` (m/s), ``(n_c,)``.
+            state: the law's internal state ``(state_size,)``; ``None`` asks for the
+                quasi-static force (internal states settled, e.g. a coil current
+                equal to its reference), which is what :meth:`small_signal` linearises.
 
         Returns:
             ``F_i`` (N), ``(n_c,)``.
         """
+
+    def state_size(self, n_contacts: int) -> int:
+        """Number of internal states of the law for ``n_contacts`` contacts (static; 0 by default)."""
+        return 0
+
+    def state_rate(self, state, gap, gap_rate, velocity):
+        """Time derivative of the internal state (same shape as ``state``); the
+        arguments are those of :meth:`force`. A law without states returns ``state``."""
+        return state
+
+    def bind(self, weights):
+        """The law for contacts of static loads ``weights`` (N, ``(n_c,)``), called
+        when the vehicle is assembled; a law that does not need them returns itself."""
+        return self
+
+    def outputs(self, state, gap, gap_rate, velocity) -> dict:
+        """Extra per-contact histories of the law (name → ``(n_c,)`` array), e.g. the
+        electromagnet's current and absolute gap; none by default."""
+        return {}
 
     def linear_coefficients(self):
         """``(k, c)``: ``F = k e + c ė`` (N/m, N s/m), each ``(n_c,)``, for a linear law.
@@ -140,7 +172,7 @@ class LinearPrimary(AbstractLevitation):
     damping: jax.Array
     is_linear: ClassVar[bool] = True
 
-    def force(self, gap, gap_rate, velocity):
+    def force(self, gap, gap_rate, velocity, state=None):
         return self.stiffness * gap + self.damping * gap_rate
 
     def linear_coefficients(self):

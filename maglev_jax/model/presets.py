@@ -4,6 +4,7 @@ and the classic validation cases.
 
 from __future__ import annotations
 
+from .ems import EMSLevitation
 from .guideway import make_guideway
 from .vehicle import MaglevCar, SprungMass, Suspension
 
@@ -19,6 +20,9 @@ __all__ = [
     "paper_suspension",
     "paper_car",
     "yang_yau_case",
+    "LI2015_CASE",
+    "li2015_case",
+    "EMS_MAGNET",
 ]
 
 TABLE1_GUIDEWAY = dict(
@@ -93,3 +97,44 @@ def yang_yau_case(n_modes: int = 10):
     g = make_guideway(1, c["span_length"], c["elastic_modulus"], c["second_moment"], c["mass_per_length"],
                       c["damping_ratio"], n_modes)
     return g, SprungMass(mass=c["mass"], stiffness=c["stiffness"], damping=c["damping"]), c["speed"]
+
+
+EMS_MAGNET = dict(turns=270.0, pole_area=0.115, nominal_gap=0.010)
+"""The magnet of MODEL.md section 8's reference case, also the default EMS magnet of a parameter file."""
+
+LI2015_CASE = dict(
+    span_length=24.0, mass_per_length=400.0, bending_stiffness=1.68e9, damping_ratio=0.02, n_modes=2,
+    magnet_mass=300.0, magnet_offsets=(0.0, 4.8), body_mass=330.0 + 2437.5, ks=2e7, cs=5000.0,
+    gap_gain=5500.0, velocity_gain=50.0, derivative="absolute", position=14.4,
+    published={65.0: dict(rigid=-7.320, beam=0.2258, beam_hz=9.98),
+               80.0: dict(rigid=-9.131, beam=-1.615, beam_hz=10.11)},
+    static_force=16517.59, equilibrium_current=25.043,
+)
+"""The EMS reference case of MODEL.md section 8 (Li, Li, Zhou & Wang 2015): a two-magnet
+levitation unit standing on a simply supported beam; published growth rates (1/s) and
+frequencies (Hz) per current-loop gain ``k_I`` (V/A)."""
+
+
+def li2015_case(current_gain=65.0, n_modes: int | None = None):
+    """``(guideway, vehicle, position)`` of the EMS reference case (:data:`LI2015_CASE`).
+
+    The unit is a :class:`~maglev_jax.model.vehicle.MaglevCar` with a heave-only body
+    (``330 + 2437.5`` kg) on two 300 kg magnets 4.8 m apart, each linked to it by
+    ``k = 2e7 N/m``, ``c = 5000 N s/m``, with an
+    :class:`~maglev_jax.model.ems.EMSLevitation` per magnet; ``position`` puts the front
+    magnet at 14.4 m (the rear at 9.6 m).
+
+    Arguments:
+        current_gain: ``k_I`` (V/A), or ``None`` for an ideal current loop.
+        n_modes: beam modes (default the case's 2).
+    """
+    c = LI2015_CASE
+    g = make_guideway(1, c["span_length"], c["bending_stiffness"], 1.0, c["mass_per_length"], c["damping_ratio"],
+                      c["n_modes"] if n_modes is None else n_modes)
+    law = EMSLevitation(**EMS_MAGNET, gap_gain=c["gap_gain"], velocity_gain=c["velocity_gain"],
+                        current_gain=current_gain, ideal=current_gain is None, derivative=c["derivative"])
+    sus = Suspension(kp=TABLE5_INITIAL["kp"], cp=TABLE5_INITIAL["cp"], ks=c["ks"], cs=c["cs"])
+    car = MaglevCar(length=c["magnet_offsets"][1], car_mass=c["body_mass"], pitch_inertia=1.0,
+                    suspension=sus, frame_masses=[c["magnet_mass"]] * 2, frame_offsets=list(c["magnet_offsets"]),
+                    pitch=False, levitation=law)
+    return g, car, c["position"]

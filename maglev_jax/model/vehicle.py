@@ -302,27 +302,40 @@ class Suspension(eqx.Module):
 
 
 class MaglevCar(AbstractVehicle):
-    """The paper's 6-DOF maglev car, or a train of ``n_cars`` of them.
+    """The paper's 6-DOF maglev car, or a train of ``n_cars`` of them; more generally a
+    car body with heave and pitch (or heave only) on any number of levitation frames.
 
-    DOFs per car: ``[z_f,1, z_f,2, z_f,3, z_f,4, z_v, θ_v]`` (eq. 21). Frames
-    sit at ``l = +3/8, +1/8, −1/8, −3/8 L_v`` from the car's centre of gravity;
-    the contact of frame ``i`` of car ``j`` is ``j · car_spacing + (i−1) L_v/4``
-    behind the front contact.
+    DOFs per car: ``[z_f,1, …, z_f,n, z_v, θ_v]`` (eq. 21; no ``θ_v`` with ``pitch=False``).
+    Frame ``i`` stands ``d_i`` behind the front frame (``frame_offsets``, default
+    ``0, L_v/4, L_v/2, 3L_v/4``) and ``l_i = c − d_i`` ahead of the body's centre of
+    gravity (``c = cg_offset`` behind the front frame, default the centroid of the
+    offsets: ``3L_v/8``, so ``l = +3/8, +1/8, −1/8, −3/8 L_v`` for the paper's car); the
+    contact of frame ``i`` of car ``j`` is ``j · car_spacing + d_i`` behind the front contact.
+
+    Static load per frame ``W_i`` (what the guideway carries at rest, MODEL.md sections 4
+    and 8): for the paper's geometry eq. (28)'s ``(m_v + m_f,total) g / 4``; otherwise the
+    frame's own weight plus its share of the body's, by statics of the body on its
+    secondary springs with the frames held (:meth:`static_loads`).
 
     Fields:
         length: car length ``L_v`` (m).
         car_mass: car-body mass ``m_v`` (kg).
-        pitch_inertia: car-body pitch inertia ``I_v`` (kg m²).
-        frame_mass_total: mass of the four frames together (kg); ``m_f`` is a quarter.
+        pitch_inertia: car-body pitch inertia ``I_v`` (kg m², unused with ``pitch=False``).
+        frame_mass_total: mass of the frames together (kg), split equally unless
+            ``frame_masses`` is given (then it is their sum).
         suspension: :class:`Suspension`, per frame.
         car_spacing: distance between the front frames of consecutive cars (m).
+        frame_masses: mass of each frame of a car (kg), ``(n_frames_per_car,)``, or ``None``.
+        frame_offsets: each frame's distance behind the front frame (m), or ``None``.
+        cg_offset: the body's centre of gravity behind the front frame (m), or ``None``.
         n_cars: static number of cars.
+        pitch: static, whether the body pitches (``False``: heave only).
         gap_rate: static, ``"total"`` (default: the total derivative of MODEL.md
             section 4) or ``"partial"`` (the paper's literal ``∂y/∂t``), see :data:`GAP_RATES`.
         levitation: optional levitation law of the frames (an
             :class:`~maglev_jax.model.levitation.AbstractLevitation`, one value per
-            frame); ``None`` (default) is the paper's linear primary
-            ``(k_p, c_p)`` of ``suspension``.
+            frame, e.g. :class:`~maglev_jax.model.ems.EMSLevitation`); ``None``
+            (default) is the paper's linear primary ``(k_p, c_p)`` of ``suspension``.
     """
 
     length: jax.Array
@@ -331,51 +344,107 @@ class MaglevCar(AbstractVehicle):
     frame_mass_total: jax.Array
     suspension: Suspension
     car_spacing: jax.Array
+    frame_masses: jax.Array | None
+    frame_offsets: jax.Array | None
+    cg_offset: jax.Array | None
     n_cars: int = eqx.field(static=True)
+    frames_per_car: int = eqx.field(static=True)
+    pitch: bool = eqx.field(static=True)
     gap_rate: str = eqx.field(static=True)
     levitation: AbstractLevitation | None
 
-    def __init__(self, length, car_mass, pitch_inertia, frame_mass_total, suspension, n_cars=1, car_spacing=None,
-                 gap_rate="total", levitation=None):
+    def __init__(self, length, car_mass, pitch_inertia, frame_mass_total=None, suspension=None, n_cars=1,
+                 car_spacing=None, gap_rate="total", levitation=None, *, frame_masses=None, frame_offsets=None,
+                 cg_offset=None, pitch=True):
         self.n_cars = check_int("vehicle.n_cars", n_cars, 1, 64)
         self.gap_rate = _check_gap_rate(gap_rate)
+        self.pitch = _check_bool("vehicle.pitch", pitch)
+        self.frames_per_car = _frame_count(frame_masses, frame_offsets, self.pitch)
         for name, value in (("length", length), ("car_mass", car_mass), ("pitch_inertia", pitch_inertia),
-                            ("frame_mass_total", frame_mass_total), ("car_spacing", car_spacing)):
+                            ("car_spacing", car_spacing)):
             if value is not None or name != "car_spacing":
                 check_positive(f"vehicle.{name}", value)
         self.length = jnp.asarray(length, float)
         self.car_mass = jnp.asarray(car_mass, float)
         self.pitch_inertia = jnp.asarray(pitch_inertia, float)
-        self.frame_mass_total = jnp.asarray(frame_mass_total, float)
+        self.frame_masses = _frame_array("vehicle.frame_masses", frame_masses, self.frames_per_car)
+        self.frame_offsets = _frame_array("vehicle.frame_offsets", frame_offsets, self.frames_per_car,
+                                          allow_zero=True)
+        if frame_mass_total is None:
+            if self.frame_masses is None:
+                raise ValueError("vehicle.frame_mass_total or vehicle.frame_masses must be given (kg)")
+            frame_mass_total = jnp.sum(self.frame_masses)
+        check_positive("vehicle.frame_mass_total", frame_mass_total)
+        self.frame_mass_total = (jnp.sum(self.frame_masses) if self.frame_masses is not None
+                                 else jnp.asarray(frame_mass_total, float))
+        self.cg_offset = None if cg_offset is None else jnp.asarray(cg_offset, float)
+        if cg_offset is not None:
+            check_positive("vehicle.cg_offset", cg_offset, allow_zero=True)
         self.suspension = suspension
         self.car_spacing = self.length if car_spacing is None else jnp.asarray(car_spacing, float)
-        check_positive("vehicle.length", self.length)
-        check_positive("vehicle.car_mass", self.car_mass)
-        check_positive("vehicle.pitch_inertia", self.pitch_inertia)
-        check_positive("vehicle.frame_mass_total", self.frame_mass_total)
         check_positive("vehicle.car_spacing", self.car_spacing)
-        if is_concrete((self.car_spacing, self.length)) and self.n_cars > 1:
-            if float(self.car_spacing) < 0.75 * float(self.length):
-                raise ValueError(
-                    f"vehicle.car_spacing must be >= 3/4 of vehicle.length ({0.75 * float(self.length):.4g} m) "
-                    f"so that frames of consecutive cars do not overlap, got {float(self.car_spacing):.4g}"
-                )
+        _check_geometry(self)
         if not isinstance(suspension, Suspension):
             raise TypeError("suspension must be a maglev_jax.Suspension")
-        suspension.per_frame(4 * self.n_cars)
+        suspension.per_frame(self.n_frames)
         self.levitation = _check_law(levitation)
 
     @property
     def n_frames(self) -> int:
-        return 4 * self.n_cars
+        return self.frames_per_car * self.n_cars
+
+    @property
+    def dofs_per_car(self) -> int:
+        return self.frames_per_car + (2 if self.pitch else 1)
+
+    @property
+    def paper_geometry(self) -> bool:
+        """Whether the car has the paper's four equal frames at the paper's positions."""
+        return self.frame_masses is None and self.frame_offsets is None and self.cg_offset is None \
+            and self.frames_per_car == 4
+
+    def offsets_in_car(self) -> jax.Array:
+        """``d_i`` (m): each frame's distance behind the car's front frame."""
+        if self.frame_offsets is not None:
+            return self.frame_offsets
+        return jnp.arange(4) * self.length / 4.0
+
+    def masses_in_car(self) -> jax.Array:
+        """``m_f,i`` (kg) of the frames of one car."""
+        if self.frame_masses is not None:
+            return self.frame_masses
+        return jnp.full((self.frames_per_car,), 1.0) * self.frame_mass_total / self.frames_per_car
 
     def lever_arms(self) -> jax.Array:
-        """``l_i`` (m) of the four frames ahead of the centre of gravity."""
-        return jnp.asarray(FRAME_LEVER_ARMS) * self.length
+        """``l_i = c − d_i`` (m) of the frames of one car, ahead of the centre of gravity."""
+        if self.frames_per_car == 4 and self.frame_offsets is None and self.cg_offset is None:
+            return jnp.asarray(FRAME_LEVER_ARMS) * self.length
+        d = self.offsets_in_car()
+        c = jnp.mean(d) if self.cg_offset is None else self.cg_offset
+        return c - d
+
+    def _coupling_rows(self):
+        """``u_i`` of every frame: frame DOF minus the body point ``z_v + l_i θ_v``, ``(n_frames, n_dof)``."""
+        nf, nd = self.frames_per_car, self.dofs_per_car
+        n = nd * self.n_cars
+        U = np.zeros((self.n_frames, n))
+        Ul = np.zeros((self.n_frames, n))
+        for j in range(self.n_cars):
+            for i in range(nf):
+                f = nf * j + i
+                U[f, nd * j + i] = 1.0
+                U[f, nd * j + nf] = -1.0
+                if self.pitch:
+                    Ul[f, nd * j + nf + 1] = -1.0
+        return jnp.asarray(U) + jnp.asarray(Ul) * jnp.tile(self.lever_arms(), self.n_cars)[:, None]
+
+    def frame_dofs(self) -> tuple[int, ...]:
+        nf, nd = self.frames_per_car, self.dofs_per_car
+        return tuple(nd * j + i for j in range(self.n_cars) for i in range(nf))
 
     def matrices(self, primary: bool = True):
         """Mass, damping and stiffness matrices (eqs. 32–34, generalised to one
-        set of parameters per frame and to a train, block-diagonal per car).
+        set of parameters per frame, any frame layout and to a train, block-diagonal per car).
 
         A secondary element of frame ``i`` joins the frame to the body point
         ``z_v + l_i θ_v``: with ``u_i = e_{f,i} − e_{z_v} − l_i e_{θ_v}`` it adds
@@ -388,53 +457,108 @@ class MaglevCar(AbstractVehicle):
                 :meth:`assemble` uses beside the levitation law.
 
         Returns:
-            ``(M, C, K)``, each ``(6 n_cars, 6 n_cars)``.
+            ``(M, C, K)``, each ``(n_dof, n_dof)``.
         """
         kp, cp, ks, cs = self.suspension.per_frame(self.n_frames)
-        n = 6 * self.n_cars
-        mf = self.frame_mass_total / 4.0
-        l = self.lever_arms()
-        U = np.zeros((self.n_frames, n))  # structure of u_i without the lever arm
-        Ul = np.zeros((self.n_frames, n))  # the θ entries, to multiply by l_i
-        frame_idx = []
-        for j in range(self.n_cars):
-            for i in range(4):
-                f = 4 * j + i
-                U[f, 6 * j + i] = 1.0
-                U[f, 6 * j + 4] = -1.0
-                Ul[f, 6 * j + 5] = -1.0
-                frame_idx.append(6 * j + i)
-        u = jnp.asarray(U) + jnp.asarray(Ul) * jnp.tile(l, self.n_cars)[:, None]
+        u = self._coupling_rows()
         K = (u.T * ks) @ u
         C = (u.T * cs) @ u
         if primary:
-            fi = np.asarray(frame_idx)
+            fi = np.asarray(self.frame_dofs())
             K = K.at[fi, fi].add(kp)
             C = C.at[fi, fi].add(cp)
-        diag = jnp.tile(jnp.stack([mf, mf, mf, mf, self.car_mass, self.pitch_inertia]), self.n_cars)
+        body = [self.car_mass, self.pitch_inertia] if self.pitch else [self.car_mass]
+        diag = jnp.tile(jnp.concatenate([self.masses_in_car(), jnp.stack(body)]), self.n_cars)
         return jnp.diag(diag), C, K
+
+    def static_loads(self) -> jax.Array:
+        """``W_i`` (N) per frame: eq. (28)'s ``(m_v + m_f,total) g/4`` for the paper's geometry;
+        otherwise ``m_f,i g`` plus the body's share, ``k_s,i (z_v + l_i θ_v)`` with the body's
+        static displacement ``(z_v, θ_v)`` on its secondary springs under ``m_v g``, frames held."""
+        if self.paper_geometry:
+            W = (self.car_mass + self.frame_mass_total) * G / 4.0
+            return jnp.full((self.n_frames,), 1.0) * W
+        _, _, ks, _ = self.suspension.per_frame(self.n_frames)
+        nf = self.frames_per_car
+        l = self.lever_arms()
+        a = jnp.stack([jnp.ones(nf), l], 1) if self.pitch else jnp.ones((nf, 1))  # body point of frame i
+        loads = []
+        for j in range(self.n_cars):
+            k = ks[nf * j: nf * (j + 1)]
+            Kb = (a.T * k) @ a
+            rhs = jnp.zeros(a.shape[1]).at[0].set(self.car_mass * G)
+            share = k * (a @ jnp.linalg.solve(Kb, rhs))
+            loads.append(self.masses_in_car() * G + share)
+        return jnp.concatenate(loads)
 
     def assemble(self) -> VehicleSystem:
         M, C, K = self.matrices(primary=False)
+        W = self.static_loads()
         if self.levitation is None:
             kp, cp, _, _ = self.suspension.per_frame(self.n_frames)
             law = LinearPrimary(kp, cp)
         else:
-            law = self.levitation
-        j = jnp.repeat(jnp.arange(self.n_cars), 4)
-        i = jnp.tile(jnp.arange(4), self.n_cars)
-        offsets = j * self.car_spacing + i * self.length / 4.0
-        W = (self.car_mass + self.frame_mass_total) * G / 4.0
+            law = self.levitation.bind(W)
+        nf, nd = self.frames_per_car, self.dofs_per_car
+        j = jnp.repeat(jnp.arange(self.n_cars), nf)
+        offsets = j * self.car_spacing + jnp.tile(self.offsets_in_car(), self.n_cars)
         return VehicleSystem(
-            M=M, C=C, K=K, offsets=offsets, weights=jnp.full((self.n_frames,), 1.0) * W,
+            M=M, C=C, K=K, offsets=offsets, weights=W,
             levitation=law,
             body_length=jnp.full((self.n_cars,), 1.0) * self.length,
-            lever_arms=jnp.broadcast_to(self.lever_arms(), (self.n_cars, 4)),
-            contact_dof=tuple(6 * jj + ii for jj in range(self.n_cars) for ii in range(4)),
-            body_dof=tuple(6 * jj + 4 for jj in range(self.n_cars)),
-            pitch_dof=tuple(6 * jj + 5 for jj in range(self.n_cars)),
+            lever_arms=jnp.broadcast_to(self.lever_arms(), (self.n_cars, nf)),
+            contact_dof=self.frame_dofs(),
+            body_dof=tuple(nd * jj + nf for jj in range(self.n_cars)),
+            pitch_dof=tuple((nd * jj + nf + 1) if self.pitch else -1 for jj in range(self.n_cars)),
             gap_rate=self.gap_rate,
         )
+
+
+def _check_bool(name, value):
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def _frame_count(frame_masses, frame_offsets, pitch) -> int:
+    sizes = {name: int(np.size(v)) for name, v in (("frame_masses", frame_masses), ("frame_offsets", frame_offsets))
+             if v is not None}
+    if len(set(sizes.values())) > 1:
+        raise ValueError(f"vehicle.frame_masses and vehicle.frame_offsets must have one entry per frame each, got "
+                         f"{sizes['frame_masses']} and {sizes['frame_offsets']}")
+    n = next(iter(sizes.values()), 4)
+    low = 2 if pitch else 1
+    if not low <= n <= 64:
+        raise ValueError(f"a car needs {low} to 64 levitation frames{' (with pitch)' if pitch else ''}, got {n} "
+                         f"(vehicle.frame_masses / vehicle.frame_offsets)")
+    return n
+
+
+def _frame_array(name, value, n, allow_zero=False):
+    if value is None:
+        return None
+    if is_concrete(value):
+        arr = _as_array(name, value)
+        if arr.ndim != 1 or arr.shape[0] != n:
+            raise ValueError(f"{name} must be a list of {n} values, got shape {arr.shape}")
+        check_positive(name, arr, allow_zero=allow_zero)
+    return jnp.asarray(value, float)
+
+
+def _check_geometry(car):
+    """Concrete checks of the frame layout: offsets increasing from 0, the centre of
+    gravity within the frames, cars of a train not overlapping."""
+    if not is_concrete((car.frame_offsets, car.cg_offset, car.car_spacing, car.length)):
+        return
+    d = np.asarray(car.offsets_in_car())
+    if car.frame_offsets is not None and (d[0] != 0.0 or np.any(np.diff(d) <= 0)):
+        raise ValueError(f"vehicle.frame_offsets must start at 0 (the front frame) and increase, got {d}")
+    if car.cg_offset is not None and not 0.0 <= float(car.cg_offset) <= float(d[-1]):
+        raise ValueError(f"vehicle.cg_offset must lie within the frames, in [0, {float(d[-1]):.6g}] m, got "
+                         f"{float(car.cg_offset):.6g}")
+    if car.n_cars > 1 and float(car.car_spacing) < float(d[-1]):
+        raise ValueError(f"vehicle.car_spacing must be at least the last frame's offset ({float(d[-1]):.4g} m) "
+                         f"so that frames of consecutive cars do not overlap, got {float(car.car_spacing):.4g}")
 
 
 def assemble(vehicle) -> VehicleSystem:

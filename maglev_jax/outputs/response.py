@@ -40,7 +40,7 @@ class Channels(NamedTuple):
             empty for moving forces.
         pitch: pitch DOF of each body, or ``None`` when the bodies have no pitch
             (a sprung mass, moving forces).
-        frames: levitation-frame DOFs (the contact DOFs of a car with pitch), ``(n_frames,)``.
+        frames: levitation-frame DOFs (the contact DOFs that are not a body's), ``(n_frames,)``.
     """
 
     body: np.ndarray
@@ -51,8 +51,8 @@ class Channels(NamedTuple):
 def output_channels(veh) -> Channels:
     """The DOFs whose accelerations are the car-body heave, pitch and frame outputs.
 
-    A car has a body with heave and pitch and its frames; a sprung mass is a body
-    without pitch or frames; moving forces have no body.
+    A car has a body with heave (and pitch, unless it is a heave-only body) and its
+    frames; a sprung mass is a body without pitch or frames; moving forces have no body.
 
     Arguments:
         veh: an assembled :class:`~maglev_jax.model.vehicle.VehicleSystem`.
@@ -63,7 +63,7 @@ def output_channels(veh) -> Channels:
     body = np.asarray(veh.body_dof, dtype=int) if veh.has_dofs else np.zeros(0, int)
     pitch = np.asarray(veh.pitch_dof, dtype=int)
     has_pitch = body.size > 0 and pitch.size > 0 and bool(np.all(pitch >= 0))
-    frames = np.asarray(veh.contact_dof, dtype=int) if has_pitch else np.zeros(0, int)
+    frames = np.asarray([d for d in veh.contact_dof if d not in set(veh.body_dof)], dtype=int)
     return Channels(body=body, pitch=pitch if has_pitch else None, frames=frames)
 
 
@@ -174,6 +174,11 @@ class Response(eqx.Module):
             ``(nt, n_bodies, 2)``.
         frame_accel: levitation-frame accelerations (m/s²), ``(nt, n_frames)``.
         lever_arms: suspension positions ``l_n`` ahead of each body's centre (m).
+        w: the levitation law's internal states (an electromagnet's coil-current
+            deviations ``i − i₀``, A), ``(nt, n_w)``; zero width for the linear law.
+        levitation: the law's extra per-contact histories, name → ``(nt, n_c)``
+            (an electromagnet: ``"current"`` in A and ``"gap"``, the absolute gap ``δ`` in m);
+            empty for the linear law.
         n_steps: accepted solver steps.
         success: ``True`` when the solver reached the end of the window with a
             finite state (see :func:`~maglev_jax.solvers.adaptive.ensure_success`).
@@ -198,6 +203,8 @@ class Response(eqx.Module):
     car_end_accel: jax.Array
     frame_accel: jax.Array
     lever_arms: jax.Array
+    w: jax.Array
+    levitation: dict
     n_steps: jax.Array
     success: jax.Array
 

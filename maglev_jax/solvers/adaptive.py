@@ -156,13 +156,15 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
     t1 = sys.crossing_time() + tail_s
     ts = jnp.linspace(0.0, 1.0, solver.n_save) * t1
     bounds = jnp.concatenate([jnp.zeros(1), jnp.clip(sys.jump_times(), 0.0, t1), t1[None]])
-    (q, qd, Y, Yd), seg, n_steps, success = _integrate_segments(sys, bounds, ts, solver)
+    states, seg, n_steps, success = _integrate_segments(sys, bounds, ts, solver)
+    q, qd, Y, Yd, w = states
 
     def post(t, k, state):
         on = sys.on_guideway(0.5 * (bounds[k] + bounds[k + 1]))
-        return sys.accelerations(t, state, on)
+        qdd, Ydd, aux = sys.accelerations(t, state, on)
+        return qdd, Ydd, aux, sys.law_outputs(state, aux["y"], aux["yd"], aux["s"], aux["sd"])
 
-    qdd, Ydd, aux = jax.vmap(post)(ts, seg, (q, qd, Y, Yd))
+    qdd, Ydd, aux, law_out = jax.vmap(post)(ts, seg, states)
     veh = sys.vehicle
     phi_p, _ = guideway.mode_shapes(probes)
     deflection = q @ phi_p.T
@@ -189,6 +191,8 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
         car_end_accel=ends,
         frame_accel=frames,
         lever_arms=veh.lever_arms,
+        w=w,
+        levitation=law_out,
         n_steps=n_steps,
         success=success,
     )
