@@ -117,16 +117,17 @@ class CoupledSystem(eqx.Module):
         """
         return self.kinematics_at(self.contact_positions(t), state, on)
 
-    def kinematics_at(self, x, state, on=None):
+    def kinematics_at(self, x, state, on=None, profile=None):
         """:meth:`contact_kinematics` with the contacts at given positions ``x`` (m), ``(n_c,)``
-        (the speed still enters the rates: ``ẏ_i`` and ``ṡ_i = V h'``)."""
+        (the speed still enters the rates: ``ẏ_i`` and ``ṡ_i = V h'``); ``profile``, if given,
+        is ``(h, h')`` at the contacts, used instead of evaluating the irregularity."""
         q, qd = state[0], state[1]
         phi, dphi = self.guideway.mode_shapes(x, on)
         y = phi @ q
         yd = phi @ qd
         if self.vehicle.convective_gap_rate:
             yd = yd + self.speed * (dphi @ q)
-        h, dh = self.irregularity(x)
+        h, dh = self.irregularity(x) if profile is None else profile
         return phi, y, yd, h, self.speed * dh
 
     def law_inputs(self, state, y, yd, s, sd):
@@ -172,12 +173,13 @@ class CoupledSystem(eqx.Module):
         """
         return self.accelerations_at(self.contact_positions(t), state, on)
 
-    def accelerations_at(self, x, state, on=None):
+    def accelerations_at(self, x, state, on=None, profile=None):
         """:meth:`accelerations` with the contacts at given positions ``x`` (m): the
-        vehicle frozen there (the stability analysis, :mod:`maglev_jax.solvers.stability`)."""
+        vehicle frozen there (the stability analysis, :mod:`maglev_jax.solvers.stability`),
+        or a fixed-step engine's node (``profile`` as :meth:`kinematics_at`)."""
         q, qd, Y, Yd = state[:4]
         veh = self.vehicle
-        phi, y, yd, s, sd = self.kinematics_at(x, state, on)
+        phi, y, yd, s, sd = self.kinematics_at(x, state, on, profile)
         F = self.primary_force(state, y, yd, s, sd)
         g = self.guideway
         omega = g.frequencies()
@@ -199,9 +201,10 @@ class CoupledSystem(eqx.Module):
         """``d/dt (q, q̇, Y, Ẏ, w)`` for diffrax (``args`` is the on-beam mask)."""
         return self.vector_field_at(self.contact_positions(t), state, on)
 
-    def vector_field_at(self, x, state, on=None):
-        """:meth:`vector_field` with the contacts frozen at positions ``x`` (m)."""
-        qdd, Ydd, aux = self.accelerations_at(x, state, on)
+    def vector_field_at(self, x, state, on=None, profile=None):
+        """:meth:`vector_field` with the contacts at positions ``x`` (m) (``profile`` as
+        :meth:`kinematics_at`)."""
+        qdd, Ydd, aux = self.accelerations_at(x, state, on, profile)
         return (state[1], qdd, state[3], Ydd, aux["w_rate"])
 
 

@@ -29,7 +29,8 @@ import numpy as np
 
 from .metrics import dynamic_amplification
 
-__all__ = ["Response", "Channels", "air_gap", "car_end_accel", "grid_max", "output_channels", "static_envelope"]
+__all__ = ["Response", "Channels", "air_gap", "car_end_accel", "grid_max", "output_channels", "static_envelope",
+           "response_from_states"]
 
 
 class Channels(NamedTuple):
@@ -221,3 +222,55 @@ class Response(eqx.Module):
         if self.q.shape[-1] == 0:
             raise ValueError("DAF is undefined on a rigid guideway (guideway.rigid = true)")
         return dynamic_amplification(self.max_deflection(), self.static_deflection)
+
+
+def _body_outputs(veh, Ydd):
+    """Car-body heave and pitch accelerations, end accelerations ``z̈ ± (L_v/2) θ̈``
+    and frame accelerations from the vehicle accelerations ``Ydd`` ``(nt, n_dof)``
+    (the channels of :func:`output_channels`)."""
+    ch = output_channels(veh)
+    zdd = Ydd[:, ch.body]
+    thdd = Ydd[:, ch.pitch] if ch.pitch is not None else jnp.zeros_like(zdd)
+    return zdd, thdd, car_end_accel(zdd, thdd, veh.body_length), Ydd[:, ch.frames]
+
+
+def response_from_states(sys, ts, states, on, probes, n_steps, success, profile=None) -> Response:
+    """The :class:`Response` of a run from its states at the saved instants: every
+    output channel evaluated from the coupled equations at each instant.
+
+    Arguments:
+        sys: the :class:`~maglev_jax.model.coupling.CoupledSystem` of the run.
+        ts: saved instants (s), ``(nt,)``.
+        states: ``(q, q̇, Y, Ẏ, w)`` at ``ts``, each with a leading ``nt`` axis.
+        on: which contacts are on the beam at each instant (the one-sided value of the
+            segment or step the instant belongs to), ``(nt, n_c)``.
+        probes: deflection probes (m).
+        n_steps, success: the solver's step count and success flag.
+        profile: optional ``(h, h')`` at the contacts, ``(nt, n_c)`` each, instead of
+            evaluating the irregularity (a fixed-step engine's node values).
+
+    Returns:
+        :class:`Response`.
+    """
+    def post(t, on_t, state, prof):
+        qdd, Ydd, aux = sys.accelerations_at(sys.contact_positions(t), state, on_t, prof)
+        return qdd, Ydd, aux, sys.law_outputs(state, aux["y"], aux["yd"], aux["s"], aux["sd"])
+
+    qdd, Ydd, aux, law_out = jax.vmap(post)(ts, on, states, profile)
+    q, qd, Y, Yd, w = states
+    veh = sys.vehicle
+    guideway = sys.guideway
+    phi_p, _ = guideway.mode_shapes(probes)
+    if veh.has_dofs:
+        gap = air_gap(Y[:, np.asarray(veh.contact_dof)], aux["y"], aux["s"])
+    else:
+        gap = jnp.zeros((ts.shape[0], 0))
+    zdd, thdd, ends, frames = _body_outputs(veh, Ydd)
+    return Response(
+        t=ts, speed=sys.speed, probes=probes, deflection=q @ phi_p.T,
+        static_deflection=static_envelope(guideway, veh, probes),
+        q=q, qd=qd, qdd=qdd, Y=Y, Yd=Yd, Ydd=Ydd,
+        contact_x=jax.vmap(sys.contact_positions)(ts), contact_force=veh.weights + aux["F"], air_gap=gap,
+        car_body_accel=zdd, pitch_accel=thdd, car_end_accel=ends, frame_accel=frames,
+        lever_arms=veh.lever_arms, w=w, levitation=law_out, n_steps=n_steps, success=success,
+    )

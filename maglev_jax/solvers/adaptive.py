@@ -30,7 +30,7 @@ from ..model.coupling import CoupledSystem
 from ..model.guideway import AbstractGuideway
 from ..model.irregularity import Irregularity
 from ..model.vehicle import AbstractVehicle, VehicleSystem
-from ..outputs.response import Response, air_gap, car_end_accel, output_channels, static_envelope
+from ..outputs.response import Response, response_from_states
 from .resolution import check_resolution
 
 __all__ = ["SolverConfig", "SolverError", "ensure_success", "simulate", "window"]
@@ -72,16 +72,6 @@ def _integrate_segments(sys, bounds, ts, solver):
     states = jax.tree_util.tree_map(lambda y: y[seg, pick], saved)
     finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(y)) for y in jax.tree_util.tree_leaves(states)]))
     return states, seg, jnp.sum(steps), jnp.all(ok) & finite
-
-
-def _body_outputs(veh, Ydd):
-    """Car-body heave and pitch accelerations, end accelerations ``z̈ ± (L_v/2) θ̈``
-    and frame accelerations from the vehicle accelerations ``Ydd`` ``(nt, n_dof)``
-    (the channels of :func:`~maglev_jax.outputs.response.output_channels`)."""
-    ch = output_channels(veh)
-    zdd = Ydd[:, ch.body]
-    thdd = Ydd[:, ch.pitch] if ch.pitch is not None else jnp.zeros_like(zdd)
-    return zdd, thdd, car_end_accel(zdd, thdd, veh.body_length), Ydd[:, ch.frames]
 
 
 def window(guideway, vehicle, speed, tail_s=0.5):
@@ -157,45 +147,8 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
     ts = jnp.linspace(0.0, 1.0, solver.n_save) * t1
     bounds = jnp.concatenate([jnp.zeros(1), jnp.clip(sys.jump_times(), 0.0, t1), t1[None]])
     states, seg, n_steps, success = _integrate_segments(sys, bounds, ts, solver)
-    q, qd, Y, Yd, w = states
-
-    def post(t, k, state):
-        on = sys.on_guideway(0.5 * (bounds[k] + bounds[k + 1]))
-        qdd, Ydd, aux = sys.accelerations(t, state, on)
-        return qdd, Ydd, aux, sys.law_outputs(state, aux["y"], aux["yd"], aux["s"], aux["sd"])
-
-    qdd, Ydd, aux, law_out = jax.vmap(post)(ts, seg, states)
-    veh = sys.vehicle
-    phi_p, _ = guideway.mode_shapes(probes)
-    deflection = q @ phi_p.T
-    contact_x = jax.vmap(sys.contact_positions)(ts)
-    contact_force = veh.weights + aux["F"]
-    if veh.has_dofs:
-        idx = np.asarray(veh.contact_dof)
-        gap = air_gap(Y[:, idx], aux["y"], aux["s"])
-    else:
-        gap = jnp.zeros((ts.shape[0], 0))
-    zdd, thdd, ends, frames = _body_outputs(veh, Ydd)
-    resp = Response(
-        t=ts,
-        speed=sys.speed,
-        probes=probes,
-        deflection=deflection,
-        static_deflection=static_envelope(guideway, veh, probes),
-        q=q, qd=qd, qdd=qdd, Y=Y, Yd=Yd, Ydd=Ydd,
-        contact_x=contact_x,
-        contact_force=contact_force,
-        air_gap=gap,
-        car_body_accel=zdd,
-        pitch_accel=thdd,
-        car_end_accel=ends,
-        frame_accel=frames,
-        lever_arms=veh.lever_arms,
-        w=w,
-        levitation=law_out,
-        n_steps=n_steps,
-        success=success,
-    )
+    on = jax.vmap(lambda k: sys.on_guideway(0.5 * (bounds[k] + bounds[k + 1])))(seg)
+    resp = response_from_states(sys, ts, states, on, probes, n_steps, success)
     if is_concrete(success) and not bool(success):
         raise SolverError(failure_message(solver))
     return resp

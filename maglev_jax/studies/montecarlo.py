@@ -18,7 +18,9 @@ run. A chunk is split over all local devices (``jax.shard_map``); with several
 hosts, start every process with ``jax.distributed.initialize()`` first: the
 devices of all hosts then form the mesh.
 
-Two engines integrate the runs:
+Three engines integrate the runs (``engine=None``, the default, picks ``"fast"`` for a
+linear vehicle and ``"fixed-step"`` for a nonlinear one, e.g. the electromagnet of
+MODEL.md section 8):
 
 * ``"fast"`` (default): :mod:`maglev_jax.solvers.fast` — fixed sixth-order Gauss–Legendre
   steps in position (A-stable; ``method="rk6"`` for the explicit Runge–Kutta method),
@@ -29,9 +31,19 @@ Two engines integrate the runs:
   harmonics of a period of a whole number of steps, sampled exactly by FFT; the
   free-vibration tail is then rounded to a whole number of steps (≤ half a step).
   Otherwise each profile is the generator's, evaluated at the step nodes.
+* ``"fixed-step"``: :mod:`maglev_jax.solvers.fast.nonlinear` — classic RK4 steps of the
+  full vector field (any levitation law) on the same step plan and with the same
+  profile sampling as ``"fast"``; its metrics come from the run's histories by the
+  adaptive solver's formulas. The linear ``"fast"`` engine refuses a nonlinear vehicle.
 * ``"diffrax"``: :func:`~maglev_jax.solvers.adaptive.simulate` per run (adaptive steps,
   the generator's Hermite-sampled spectral profiles), needed for ``histories``
   at several speeds.
+
+For a vehicle whose levitation law has a magnet (``EMSLevitation``) every run also
+keeps ``contact`` (the gap reached ``δ_min``), ``contact_time_s``, ``air_gap_min_m`` and
+``current_peak_a``; the statistics count the runs with a contact per speed
+(``n_contact``, ``contact_fraction``, ``contact_realizations``) and leave them out of
+the metric statistics (a run's histories after a contact are not physical).
 
 Failed runs (solver failure, non-finite results) are counted per speed and left
 out of the statistics, never averaged in.
@@ -57,17 +69,23 @@ from .speeds import check_speeds
 from .store import ChunkStore, pad_to
 from ..outputs.metrics import ride_metrics, select_metrics
 from ..solvers.adaptive import SolverConfig, simulate
+from ..model.levitation import NonlinearVehicleError
+from ..model.vehicle import assemble
+from ..outputs.levitation import levitation_metrics
 from ..solvers.fast import build_maps, default_dx, run_batch, run_smooth, step_plan
+from ..solvers.fast.nonlinear import fixed_step_plan, run_fixed_step
 from ..model.spectra import FilterPSD
 from ..solvers.resolution import check_resolution
 
 __all__ = ["ProfileGenerator", "run_metrics", "MonteCarloResult", "run_study", "summarize", "METRICS", "ENGINES",
-           "fast_chunk_runner"]
+           "fast_chunk_runner", "fixed_step_chunk_runner", "pick_engine"]
 
-ENGINES = ("fast", "diffrax")
+ENGINES = ("fast", "fixed-step", "diffrax")
 
 METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_g", "ride_index")
 """The metrics a study keeps per run (names of :data:`maglev_jax.outputs.metrics.METRICS`)."""
+LEVITATION_STATS = ("air_gap_min_m", "current_peak_a")
+"""The magnet's per-run values whose statistics a study reports (runs without contact)."""
 FORMAT_VERSION = 1
 
 
@@ -86,9 +104,17 @@ def run_metrics(guideway, vehicle, speed, key, generator: ProfileGenerator, *, t
     """
     r = simulate(guideway, vehicle, speed, irregularity=generator(key), tail_s=tail_s, probes=probes,
                  solver=solver)
+    return _response_metrics(r, vehicle, histories)
+
+
+def _response_metrics(r, vehicle, histories):
+    """The study's metrics of one run's :class:`~maglev_jax.outputs.response.Response`
+    (with the magnet's gap, current and contact for a law that has them)."""
     out = {"max_deflection_m": r.max_deflection(), "success": r.success}
     m = ride_metrics(r) if r.car_body_accel.shape[-1] else {}  # moving forces: no body, NaN
     out.update(select_metrics(m, METRICS[1:]))
+    if "gap" in r.levitation:
+        out.update(levitation_metrics(r, assemble(vehicle).levitation.gap_min))
     if histories:
         out.update(t=r.t, deflection=r.deflection, car_body_accel=r.car_body_accel)
     return out
@@ -152,22 +178,7 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     plan = step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=V if tail_s > 0 else None)
     maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan,
                                       method=method))()
-    psd = generator.psd
-    if psd is None:
-        kind = "smooth"
-        profile_of = None
-    elif plan.uniform_h is not None and not isinstance(psd, FilterPSD):
-        k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
-        n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
-        period = n_fft * plan.uniform_h
-        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
-        profile_of = lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes)  # noqa: E731
-    elif isinstance(psd, FilterPSD):
-        kind = "generator, filter (exact Gaussian AR(1) path)"
-        profile_of = generator
-    else:
-        kind = f"generator, spectral, {generator.amplitudes} amplitudes"
-        profile_of = generator
+    kind, profile_of = _profile_source(generator, plan)
 
     def run(maps, keys):
         B = keys.shape[0]
@@ -193,11 +204,65 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     return (lambda keys: fn(maps, keys)), info
 
 
+def _profile_source(generator, plan):
+    """How the runs of a fixed-step engine sample their profiles: ``(kind, key -> profile)``
+    (periodic spectral realizations by FFT on a uniform plan, else the generator's)."""
+    psd = generator.psd
+    if psd is None:
+        return "smooth", None
+    if plan.uniform_h is not None and not isinstance(psd, FilterPSD):
+        k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
+        n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
+        period = n_fft * plan.uniform_h
+        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
+        return kind, (lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes))
+    if isinstance(psd, FilterPSD):
+        return "generator, filter (exact Gaussian AR(1) path)", generator
+    return f"generator, spectral, {generator.amplitudes} amplitudes", generator
+
+
+def fixed_step_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, tail_s=0.5, probes=None,
+                            dx: float | None = None, n_dev: int = 1, histories: bool = False):
+    """The fixed-step engine's chunk function at one speed (any levitation law): ``keys -> metrics``.
+
+    Arguments: as :func:`fast_chunk_runner` (``dx`` default: ``ω_max Δt = 0.35`` and
+    ``≤ λ_min/10``, :func:`~maglev_jax.solvers.fast.nonlinear.fixed_step_plan`).
+
+    Returns:
+        ``(run, info)`` as :func:`fast_chunk_runner`; the metrics of :func:`run_metrics`.
+    """
+    V = float(speed)
+    lam = None if generator.psd is None else generator.psd.wavelength_min
+    plan = fixed_step_plan(guideway, vehicle, V, tail_s=tail_s, dx=dx, wavelength_min=lam)
+    kind, profile_of = _profile_source(generator, plan)
+
+    def one(key):
+        prof = None if profile_of is None else profile_of(key)
+        r = run_fixed_step(guideway, vehicle, V, prof, plan=plan, tail_s=tail_s, probes=probes)
+        return _response_metrics(r, vehicle, histories)
+
+    fn = _batched_keys(jax.vmap(one), n_dev)
+    info = {"dx_m": float(plan.uniform_h or np.max(np.diff(plan.x))), "n_steps": int(plan.n_steps),
+            "tail_s": float(plan.tail_duration(V, tail_s)), "profile": kind}
+    return fn, info
+
+
+def _batched_keys(fn, n_dev):
+    """``fn`` of a batch of keys, jitted, split over ``n_dev`` devices when > 1."""
+    if n_dev <= 1:
+        return jax.jit(fn)
+    mesh = jax.sharding.Mesh(np.asarray(jax.devices()[:n_dev]), ("batch",))
+    spec = jax.sharding.PartitionSpec("batch")
+    return jax.jit(jax.shard_map(fn, mesh=mesh, in_specs=(spec,), out_specs=spec, check_vma=False))
+
+
 def summarize(runs: dict, speeds, probe_names):
     """Mean, std, 5/50/95th percentiles per speed over the successful runs, the
     number of failed runs (solver failure or a non-finite metric) and their
-    realization indices (``failed_realizations``). A statistic with no successful
-    run is ``None``: no NaN or inf reaches the statistics."""
+    realization indices (``failed_realizations``); for a magnet law, the runs with a
+    contact (``n_contact``, ``contact_fraction`` of the runs that did not fail,
+    ``contact_realizations``), left out of the statistics and not counted as failed.
+    A statistic with no successful run is ``None``: no NaN or inf reaches the statistics."""
     out = []
     ok_all = runs["success"].astype(bool)
     for s, V in enumerate(np.asarray(speeds)):
@@ -206,8 +271,16 @@ def summarize(runs: dict, speeds, probe_names):
             v = runs[m][s]
             finite &= np.isfinite(v) | np.all(np.isnan(v))  # all-NaN: the vehicle has no body
         ok = ok_all[s] & finite
-        entry = {"speed_m_s": float(V), "n_runs": int(ok.size), "n_failed": int(np.sum(~ok)),
-                 "failed_realizations": [int(r) for r in np.flatnonzero(~ok)]}
+        # a magnet law: a run whose gap reached δ_min is a contact (its later histories, possibly
+        # non-finite, are not physical): counted, not averaged and not a solver failure
+        hit = runs["contact"][s].astype(bool) if "contact" in runs else np.zeros(ok.shape, bool)
+        failed = ~ok & ~hit
+        ok = ok & ~hit
+        entry = {"speed_m_s": float(V), "n_runs": int(ok.size), "n_failed": int(np.sum(failed)),
+                 "failed_realizations": [int(r) for r in np.flatnonzero(failed)]}
+        if "contact" in runs:
+            entry.update(n_contact=int(hit.sum()), contact_fraction=float(hit.sum() / max(int((~failed).sum()), 1)),
+                         contact_realizations=[int(r) for r in np.flatnonzero(hit)])
 
         def stat(v):
             v = np.asarray(v)[ok]
@@ -218,8 +291,9 @@ def summarize(runs: dict, speeds, probe_names):
                     "p95": float(np.percentile(v, 95))}
 
         entry["max_deflection_m"] = {n: stat(runs["max_deflection_m"][s][:, k]) for k, n in enumerate(probe_names)}
-        for m in METRICS[1:]:
-            entry[m] = stat(runs[m][s])
+        for m in METRICS[1:] + LEVITATION_STATS:
+            if m in runs:
+                entry[m] = stat(runs[m][s])
         out.append(entry)
     return out
 
@@ -239,7 +313,7 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
               tail_s=0.5, probes=None, solver: SolverConfig | None = None, chunk_size: int = 16,
               out_dir=None, resume: bool = False, identity: dict | None = None, progress: bool = True,
               max_chunks: int | None = None, n_devices: int | None = None,
-              histories: bool = False, engine: str = "fast", dx: float | None = None,
+              histories: bool = False, engine: str | None = None, dx: float | None = None,
               method: str = "gl6") -> MonteCarloResult:
     """Run (or resume) a Monte Carlo study over ``speeds × n_realizations``.
 
@@ -262,9 +336,10 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
         histories: keep each run's ``t``, ``deflection`` and ``car_body_accel``
             histories too (in the chunk files and ``runs``); with the fast engine,
             at its step nodes and for one speed only.
-        engine: ``"fast"`` (default) or ``"diffrax"`` (see the module docstring).
-        dx: the fast engine's position step (m); default as
-            :func:`fast_chunk_runner`.
+        engine: ``"fast"``, ``"fixed-step"`` or ``"diffrax"`` (see the module docstring);
+            ``None`` (default): ``"fast"`` for a linear vehicle, ``"fixed-step"`` otherwise.
+        dx: the fixed-step engines' position step (m); default as
+            :func:`fast_chunk_runner` / :func:`fixed_step_chunk_runner`.
         method: the fast engine's integration method (``"gl6"``, ``"rk6"``, ``"rk4"``).
 
     Returns:
@@ -277,13 +352,12 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     if not isinstance(generator, ProfileGenerator):
         raise TypeError(f"generator must be a ProfileGenerator, got {type(generator).__name__}")
     n_dev = len(jax.devices()) if n_devices is None else check_int("n_devices", n_devices, 1, len(jax.devices()))
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    engine = pick_engine(vehicle, engine)
     if dx is not None:
         check_positive("dx", dx)
-    if engine == "fast" and histories and np.size(speeds) > 1:
-        raise ValueError("histories with the fast engine need a single speed (their length depends on the speed); "
-                         "use engine='diffrax'")
+    if engine != "diffrax" and histories and np.size(speeds) > 1:
+        raise ValueError(f"histories with the {engine} engine need a single speed (their length depends on the "
+                         "speed); use engine='diffrax'")
     _warn_resolution(guideway, vehicle, speeds, generator, tail_s, solver)
     chunk_size = int(math.ceil(chunk_size / n_dev) * n_dev)
     ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds],
@@ -299,6 +373,10 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
                                       solver=solver, histories=histories)
         batched = _batched(fn, n_dev)
         runner = lambda s: (lambda keys: batched(jnp.full((chunk_size,), speeds[s]), keys))  # noqa: E731
+    elif engine == "fixed-step":
+        runner = lambda s: fixed_step_chunk_runner(guideway, vehicle, float(speeds[s]), generator,  # noqa: E731
+                                                   tail_s=tail_s, probes=probes, dx=dx, n_dev=n_dev,
+                                                   histories=histories)[0]
     else:
         runner = lambda s: fast_chunk_runner(guideway, vehicle, float(speeds[s]), generator,  # noqa: E731
                                              tail_s=tail_s, probes=probes, dx=dx, n_dev=n_dev,
@@ -314,6 +392,25 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
         n_p = runs["max_deflection_m"].shape[-1]
         stats = summarize(runs, speeds, [f"probe_{k + 1}" for k in range(n_p)])
     return MonteCarloResult(speeds=speeds, runs=runs, stats=stats, wall_s=wall, n_computed_chunks=n_done)
+
+
+def pick_engine(vehicle, engine: str | None) -> str:
+    """The engine of a study: ``engine`` checked, or for ``None`` ``"fast"`` (linear
+    vehicle) / ``"fixed-step"`` (nonlinear levitation law).
+
+    Raises:
+        ValueError: an unknown engine.
+        NonlinearVehicleError: ``"fast"`` asked for a nonlinear vehicle.
+    """
+    linear = assemble(vehicle).is_linear
+    if engine is None:
+        return "fast" if linear else "fixed-step"
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    if engine == "fast" and not linear:
+        raise NonlinearVehicleError("engine 'fast' steps a linear vehicle only and this vehicle's levitation law is "
+                                    "nonlinear; use engine 'fixed-step' (the default for it) or 'diffrax'")
+    return engine
 
 
 def _study_header(seed) -> dict:
