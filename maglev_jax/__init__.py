@@ -83,6 +83,17 @@ from .model.vehicle import (  # noqa: E402
     AbstractVehicle, G, MaglevCar, MovingForces, SprungMass, Suspension, VehicleSystem, state_space,
 )
 
+from .model.ems import EMSLevitation, equivalent_gains, equivalent_linear  # noqa: E402
+from .model.presets import li2015_case  # noqa: E402
+from .outputs.levitation import beam_energy_balance, levitation_summary  # noqa: E402
+from .solvers.stability import (  # noqa: E402
+    Stability,
+    fit_growth,
+    simulate_standing,
+    stability,
+    stability_along,
+    stability_boundary,
+)
 from ._version import __version__  # noqa: E402, F401
 
 __all__ = [
@@ -103,4 +114,7 @@ __all__ = [
     "yang_yau_case",
     "OptimizationResult", "RideObjective", "SuspensionDesign", "minimize_box", "optimization_table_md",
     "optimize_suspension", "pareto_front", "ride_objective", "rough_objective", "sensitivities", "smooth_objective",
+    "EMSLevitation", "equivalent_gains", "equivalent_linear", "li2015_case", "beam_energy_balance",
+    "levitation_summary", "Stability", "fit_growth", "simulate_standing", "stability", "stability_along",
+    "stability_boundary",
 ]

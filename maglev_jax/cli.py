@@ -24,12 +24,15 @@ from .solvers.options import SolverError
 from ._version import __version__
 from .io.config import load_config
 from .io.files import atomic_savez, atomic_write_json, atomic_write_text, dumps_json, prepare_out_dir, run_metadata
+from .io.stability_report import parse_positions, stability_rows, stability_table
 from .io.plots import plot_before_after, plot_optimization_history, plot_response, plot_sweep
 from .io.summary import probe_names, save_response, simulation_summary
 from .model.presets import TABLE3_DAF
+from .outputs.levitation import levitation_summary
 from .paper.reproduce import reproduce
 from .solvers.adaptive import ensure_success, simulate
 from .solvers.resolution import ResolutionWarning, check_resolution
+from .solvers.stability import check_position, default_position
 from .studies.montecarlo import run_study
 from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
 from .studies.sweep import speed_sweep, sweep_table
@@ -72,13 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realizations", type=int, default=100, metavar="N", help="profiles per speed (100)")
     p.add_argument("--seed", type=int, metavar="S", help="random seed (overrides roughness.seed)")
     p.add_argument("--chunk-size", type=int, default=None, metavar="C",
-                   help="runs per saved chunk (256 with the fast engine, 16 with diffrax)")
+                   help="runs per saved chunk (256 with the fast and fixed-step engines, 16 with diffrax)")
     p.add_argument("--resume", action="store_true", help="continue the study found in --out")
     p.add_argument("--histories", action="store_true",
                    help="also keep every run's deflection and car-body acceleration histories (runs.npz)")
-    p.add_argument("--engine", choices=("fast", "diffrax"), default="fast",
-                   help="fast: fixed Gauss-Legendre (gl6) steps with shared step maps (default); "
-                        "diffrax: adaptive steps per run")
+    p.add_argument("--engine", choices=("fast", "fixed-step", "diffrax"), default=None,
+                   help="fast: fixed Gauss-Legendre (gl6) steps with shared step maps (default for "
+                        "levitation.type = 'linear'); fixed-step: RK4 steps of the full equations, any "
+                        "levitation law (default for 'ems'); diffrax: adaptive steps per run")
     p.set_defaults(func=cmd_montecarlo)
 
     p = sub.add_parser("sweep", help="speed sweep: max/static deflection and DAF per midspan")
@@ -110,6 +114,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="four parameters shared by all frames, or four per frame (default paper)")
     p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="iteration budget")
     p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("stability", help="eigenvalues of the vehicle standing on the guideway: self-excited "
+                                         "vibration (MODEL.md section 8)")
+    p.add_argument("--params", metavar="FILE", help="TOML parameter file (missing keys: the paper's values)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--position", type=float, metavar="X",
+                       help="front frame's position in m (overrides stability.position; default: the vehicle "
+                            "centred on span 1)")
+    where.add_argument("--positions", metavar="LIST",
+                       help="comma-separated positions or start:stop:step in m: one analysis per position")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_stability)
 
     p = sub.add_parser("bench", help="benchmark against the scipy baseline (see BENCHMARKS.md)")
     p.add_argument("--quick", action="store_true", help="fewer configurations and smaller batches")
@@ -168,6 +184,7 @@ def cmd_simulate(args) -> int:
     wall = time.perf_counter() - t0
     default_probes = cfg.probes is None
     summary = simulation_summary(resp, guideway, cfg.data["vehicle"]["type"], default_probes)
+    summary.update(levitation_summary(resp, vehicle.assemble()))  # {} for the linear law
     summary["wall_s"] = wall
     meta = _metadata(cfg, "simulate", seed)
     summary["metadata"] = meta
@@ -202,8 +219,13 @@ def cmd_montecarlo(args) -> int:
     cfg = _load(args, roughness__seed=args.seed)
     if args.realizations < 1:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
+    if args.engine is None:
+        args.engine = "fixed-step" if cfg.is_ems else "fast"
+    elif args.engine == "fast" and cfg.is_ems:
+        raise InputError("montecarlo --engine fast needs levitation.type = 'linear' (its step maps are linear); "
+                         "use --engine fixed-step, the default for levitation.type = 'ems', or diffrax")
     if args.chunk_size is None:
-        args.chunk_size = 256 if args.engine == "fast" else 16
+        args.chunk_size = 16 if args.engine == "diffrax" else 256
     if args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.resume and not args.out:
@@ -352,6 +374,10 @@ def cmd_optimize(args) -> int:
         raise InputError("--objective rough needs roughness.model other than 'smooth' in the parameter file")
     if cfg.data["vehicle"]["type"] != "maglev-car":
         raise InputError(f"optimize needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
+    if cfg.is_ems:
+        raise InputError("optimize tunes the linear primary (suspension.kp, cp) and needs levitation.type = "
+                         "'linear'; for levitation.type = 'ems' use maglev-jax stability (the gains' effect) or "
+                         "optimise the linear car and convert with maglev_jax.model.ems.equivalent_gains")
     _prepare_out(args)
     try:
         res = optimize_suspension(cfg, method=args.method, objective=args.objective, realizations=args.realizations,
@@ -378,6 +404,38 @@ def cmd_optimize(args) -> int:
         if args.out:
             print(f"wrote {args.out}/result.json, table.md, params_final.toml, history.png, "
                   "car_body_accel_before_after.png, deflection_before_after.png")
+    return 0
+
+
+def cmd_stability(args) -> int:
+    cfg = _load(args)
+    guideway, vehicle = cfg.build()
+    try:
+        if args.positions is not None:
+            positions, name = parse_positions(args.positions), "--positions"
+        elif args.position is not None:
+            positions, name = [args.position], "--position"
+        elif cfg.stability_position() is not None:
+            positions, name = [cfg.stability_position()], "stability.position"
+        else:
+            positions, name = [float(default_position(guideway, vehicle))], "position"
+        check_position(guideway, positions, name)
+    except ValueError as e:
+        raise InputError(str(e)) from None
+    if guideway.n_modes == 0 and not vehicle.assemble().has_dofs:
+        raise InputError(f"stability needs states to analyse: vehicle.type = {cfg.data['vehicle']['type']!r} on "
+                         "a rigid guideway has none")
+    t0 = time.perf_counter()
+    rows = stability_rows(guideway, vehicle, positions)
+    out = rows[0] if args.positions is None else {k: [r[k] for r in rows] for k in rows[0]}
+    out["wall_s"] = time.perf_counter() - t0
+    out["metadata"] = _metadata(cfg, "stability", positions_m=positions)
+    if args.json:
+        print(dumps_json(out), end="")
+    else:
+        print(stability_table(rows, f"stability of {cfg.data['vehicle']['type']} (levitation "
+                                    f"{cfg.levitation_type}) standing on {guideway.n_spans} span(s), "
+                                    f"{guideway.n_modes} modes"), end="")
     return 0
 
 
@@ -443,6 +501,11 @@ def _print_summary(s):
             print(f"  {label}: {s[key]:.4f} g")
     if s["ride_index"] is not None:
         print(f"  ride index (eq. 30): {s['ride_index']:.5f} m/s^2")
+    if "air_gap_min_m" in s:
+        contact = "none" if not s["contact"] else \
+            f"at t = {s['contact_time_s']:.6g} s (frame {s['contact_frame']})"
+        print(f"  air gap: {1e3 * s['air_gap_min_m']:.4f} to {1e3 * s['air_gap_max_m']:.4f} mm, current peak "
+              f"{s['current_peak_a']:.4g} A; contact: {contact}")
 
 
 def main(argv=None) -> int:

@@ -193,7 +193,8 @@ def test_zero_damping_no_load_conserves_energy(E, m, kp, ks, seed):
     sys = CoupledSystem(g, car, 100.0)
     rng = np.random.default_rng(seed)
     n, nv = g.n_modes, sys.vehicle.n_dof
-    state0 = tuple(jnp.asarray(rng.normal(size=k) * s) for k, s in ((n, 1e-3), (n, 1e-2), (nv, 1e-3), (nv, 1e-2))) + (jnp.zeros(0),)
+    sizes = ((n, 1e-3), (n, 1e-2), (nv, 1e-3), (nv, 1e-2))
+    state0 = tuple(jnp.asarray(rng.normal(size=k) * s) for k, s in sizes) + (jnp.zeros(0),)
     e = np.asarray(_free_vibration(sys, state0))
     assert e[0] > 0
     assert np.max(np.abs(e / e[0] - 1.0)) < 1e-8

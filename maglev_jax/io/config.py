@@ -1,9 +1,10 @@
 """Parameter files (TOML) and the models they describe.
 
-A file has the sections ``[guideway]``, ``[vehicle]``, ``[suspension]`` and
-``[simulation]``; every key is optional and takes the paper's value when
-missing (Tables 1, 2 and 5). Unknown sections or keys, wrong types and
-out-of-range values raise ``ValueError``/``TypeError`` naming the key.
+A file has the sections ``[guideway]``, ``[vehicle]``, ``[suspension]``,
+``[levitation]``, ``[simulation]``, ``[roughness]`` and ``[stability]``; every key is
+optional and takes the paper's value when missing (Tables 1, 2 and 5). Unknown
+sections or keys, wrong types and out-of-range values raise
+``ValueError``/``TypeError`` naming the key.
 
 =================  ==========================================================
 section.key        meaning (default)
@@ -20,10 +21,31 @@ guideway.n_modes   beam modes kept, 1–200 (10)
 vehicle.type       "maglev-car" | "sprung-mass" | "moving-force" | a registered type
 vehicle.length, car_mass, pitch_inertia, frame_mass_total, n_cars, car_spacing
                    maglev car (Table 2; car_spacing defaults to length)
+vehicle.pitch      maglev car: false for a body with heave only (true)
+vehicle.frame_masses  kg, one per levitation frame of a car (frame_mass_total split over
+                   the paper's 4; when given, frame_mass_total is their sum)
+vehicle.frame_offsets  m behind the front frame, from 0, increasing (0, L/4, L/2, 3L/4;
+                   required for a car of other than 4 frames)
+vehicle.cg_offset  m behind the front frame, within the frames (the centroid of
+                   frame_offsets: 3L/8 for the paper's car)
 vehicle.mass, stiffness, damping   sprung mass (Yang–Yau case)
 vehicle.loads, offsets   moving forces, N and m behind the first (the paper
                    car's four static frame loads at 0, L/4, L/2, 3L/4)
-suspension.kp, cp, ks, cs   per frame, scalar or one per frame (Table 5 initial)
+suspension.kp, cp, ks, cs   per frame, scalar or one per frame (Table 5 initial); kp, cp
+                   not with levitation.type = "ems" (the magnet replaces them)
+levitation.type    "linear": the primary kp, cp of [suspension] | "ems": a controlled
+                   electromagnet per frame, maglev car only (MODEL.md section 8) ("linear");
+                   the other levitation keys apply to "ems" only:
+levitation.turns   coil turns N, > 0 (270)
+levitation.pole_area  m², > 0 (0.115)
+levitation.nominal_gap  δ₀, m, > 0 (0.010)
+levitation.gap_min  contact at or below it, m, in [0, nominal_gap) (0)
+levitation.current_max  A, > 0 (none: no limit)
+levitation.gap_gain, velocity_gain  k_P (A/m), k_D (A s/m) of the PD gap controller
+                   (equivalent_gains(kp, cp, W) of maglev_jax.model.ems with Table 5's kp, cp
+                   and the car's static loads W: the small-signal equal of the paper's car)
+levitation.derivative  "absolute" (magnet velocity) | "gap" (gap rate) ("gap")
+levitation.current_gain  k_I, V/A, > 0, or "ideal" (i = i_ref) ("ideal")
 simulation.speed   m/s (150)
 simulation.tail_s  free vibration after the crossing, s (0.5)
 simulation.probes  deflection probes, m (each midspan)
@@ -45,6 +67,9 @@ roughness.amplitudes  "gaussian" | "fixed": random (Rayleigh) amplitudes per
                    frequency bin, every profile a sample of the Gaussian process,
                    or each bin's exact power with random phases only ("gaussian")
 roughness.seed     realization r uses fold_in(PRNGKey(seed), r) (0)
+stability.position  m, where the front frame stands for ``maglev-jax stability``, on the
+                   guideway (the vehicle centred on span 1: default_position of
+                   maglev_jax.solvers.stability)
 =================  ==========================================================
 """
 
@@ -65,9 +90,12 @@ from ..model.irregularity import AMPLITUDES
 from ..model.profiles import ProfileGenerator
 from ..model.spectra import make_psd
 from ..model.vehicle import GAP_RATES, G, Suspension
+from ..model.ems import DERIVATIVES
 from ..solvers.options import SolverConfig
 from ..solvers.resolution import SAVES_PER_WAVELENGTH
-from .registry import GUIDEWAY_TYPES, ROUGHNESS_MODELS, VEHICLE_TYPES, suspension_of
+from ..solvers.stability import check_position
+from .registry import (GUIDEWAY_TYPES, LEVITATION_TYPES, ROUGHNESS_MODELS, VEHICLE_TYPES, ems_levitation,
+                       suspension_of)
 
 __all__ = ["Config", "load_config", "DEFAULTS"]
 
@@ -95,8 +123,22 @@ DEFAULTS = {
         "damping": presets.YANG_YAU_SPRUNG_MASS["damping"],
         "loads": [_CAR_STATIC_LOAD] * 4,
         "offsets": [i * presets.TABLE2_VEHICLE["length"] / 4 for i in range(4)],
+        "pitch": True,
+        "frame_masses": None,
+        "frame_offsets": None,
+        "cg_offset": None,
     },
     "suspension": dict(presets.TABLE5_INITIAL),
+    "levitation": {
+        "type": "linear",
+        **presets.EMS_MAGNET,
+        "gap_min": 0.0,
+        "current_max": None,
+        "gap_gain": None,
+        "velocity_gain": None,
+        "derivative": "gap",
+        "current_gain": "ideal",
+    },
     "simulation": {
         "speed": 150.0,
         "tail_s": 0.5,
@@ -121,6 +163,7 @@ DEFAULTS = {
         "amplitudes": "gaussian",
         "seed": 0,
     },
+    "stability": {"position": None},
 }
 
 _METHODS = ("tsit5", "dopri5", "dopri8")
@@ -128,14 +171,24 @@ _GAP_RATES = GAP_RATES
 _AMPLITUDES = AMPLITUDES
 _INT_KEYS = {"guideway.n_spans", "guideway.n_modes", "vehicle.n_cars", "simulation.n_save", "simulation.max_steps",
              "roughness.n_components", "roughness.seed"}
-_BOOL_KEYS = {"guideway.rigid"}
+_BOOL_KEYS = {"guideway.rigid", "vehicle.pitch"}
 _STR_KEYS = {"guideway.type", "vehicle.type", "simulation.method", "simulation.gap_rate", "roughness.model",
-             "roughness.amplitudes"}
+             "roughness.amplitudes", "levitation.type", "levitation.derivative"}
 _LIST_KEYS = {"guideway.span_length", "vehicle.loads", "vehicle.offsets", "simulation.probes",
-              "suspension.kp", "suspension.cp", "suspension.ks", "suspension.cs"}
+              "suspension.kp", "suspension.cp", "suspension.ks", "suspension.cs",
+              "vehicle.frame_masses", "vehicle.frame_offsets"}
+_ONLY_LIST_KEYS = {"vehicle.frame_masses", "vehicle.frame_offsets"}
+_IDEAL = "ideal"
 
 
 def _check_type(key: str, value):
+    if key == "levitation.current_gain" and value == _IDEAL:
+        return
+    if key in _ONLY_LIST_KEYS:
+        if not isinstance(value, list):
+            raise TypeError(f"{key} must be a list of numbers, one per levitation frame, got {value!r}")
+        if not value:
+            raise ValueError(f"{key} must list one value per levitation frame (1 to 64), got []")
     if key in _BOOL_KEYS:
         if not isinstance(value, bool):
             raise TypeError(f"{key} must be true or false, got {value!r}")
@@ -151,8 +204,9 @@ def _check_type(key: str, value):
     items = value if (key in _LIST_KEYS and isinstance(value, list)) else [value]
     for v in items:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise TypeError(f"{key} must be a number{' or a list of numbers' if key in _LIST_KEYS else ''}, "
-                            f"got {value!r}")
+            alt = ' or a list of numbers' if key in _LIST_KEYS else \
+                ' > 0 (V/A) or "ideal"' if key == "levitation.current_gain" else ''
+            raise TypeError(f"{key} must be a number{alt}, got {value!r}")
         if not math.isfinite(v):
             raise ValueError(f"{key} must be finite, got {v!r}")
 
@@ -188,6 +242,7 @@ class Config:
                 _check_type(f"{section}.{key}", value)
                 data[section][key] = value
                 given.add(f"{section}.{key}")
+        _frame_mass_total(data["vehicle"], given)
         cfg = cls(data, frozenset(given))
         cfg._validate()
         return cfg
@@ -222,6 +277,7 @@ class Config:
                                  f"allowed: {', '.join(sorted(keys))}")
             if s == "suspension" and not VEHICLE_TYPES[vtype].uses_suspension:
                 raise ValueError(f"{key} applies only to vehicle.type = 'maglev-car', not {vtype!r}")
+        self._validate_levitation()
         sim = self.data["simulation"]
         if sim["method"] not in _METHODS:
             raise ValueError(f"simulation.method must be one of {', '.join(_METHODS)}, got {sim['method']!r}")
@@ -254,6 +310,49 @@ class Config:
             total = float(g.total_length())
             if np.any(p < 0) or np.any(p > total):
                 raise ValueError(f"simulation.probes must lie in [0, {total:.6g}] m (the guideway), got {p}")
+        if self.stability_position() is not None:
+            check_position(g, self.stability_position(), "stability.position")
+
+    def _validate_levitation(self):
+        """``[vehicle]`` frame layout and ``[levitation]``: the checks that need several keys."""
+        v, lev = self.data["vehicle"], self.data["levitation"]
+        vtype, ltype = v["type"], lev["type"]
+        if v["frame_masses"] is not None and v["frame_offsets"] is None and len(v["frame_masses"]) != 4:
+            raise ValueError(f"vehicle.frame_offsets must be given for a car of {len(v['frame_masses'])} frames "
+                             "(vehicle.frame_masses); its default 0, L/4, L/2, 3L/4 is for four frames")
+        d = v["frame_offsets"] or [i * v["length"] / 4 for i in range(4)]
+        if v["cg_offset"] is not None and d[0] == 0.0 and all(b > a for a, b in zip(d, d[1:])):
+            if not 0.0 <= v["cg_offset"] <= max(d):
+                raise ValueError(f"vehicle.cg_offset must lie within the frames, in [0, {max(d):.6g}] m behind the "
+                                 f"front frame, got {v['cg_offset']!r}")
+        if ltype not in LEVITATION_TYPES:
+            raise ValueError(f"levitation.type must be one of {', '.join(LEVITATION_TYPES)}, got {ltype!r}")
+        if ltype not in VEHICLE_TYPES[vtype].levitation_types:
+            raise ValueError(f"levitation.type = {ltype!r} applies only to vehicle.type = 'maglev-car', "
+                             f"not {vtype!r}")
+        for key in sorted(self.given):
+            s, k = key.split(".")
+            if s == "levitation" and k != "type" and ltype == "linear":
+                raise ValueError(f"{key} applies only to levitation.type = 'ems' (the linear law takes "
+                                 "suspension.kp, cp); set levitation.type = \"ems\" or leave it out")
+            if ltype == "ems" and key in ("suspension.kp", "suspension.cp"):
+                raise ValueError(f"{key} is not used with levitation.type = 'ems' (the magnet's gap_gain and "
+                                 "velocity_gain replace it); leave it out")
+        if ltype != "ems":
+            return
+        for k in ("turns", "pole_area", "nominal_gap"):
+            check_positive(f"levitation.{k}", lev[k])
+        if not 0.0 <= lev["gap_min"] < lev["nominal_gap"]:
+            raise ValueError(f"levitation.gap_min must be in [0, levitation.nominal_gap) = [0, "
+                             f"{lev['nominal_gap']:.6g}) m, got {lev['gap_min']!r}")
+        if lev["current_max"] is not None:
+            check_positive("levitation.current_max", lev["current_max"])
+        if lev["derivative"] not in DERIVATIVES:
+            raise ValueError(f"levitation.derivative must be one of {', '.join(DERIVATIVES)}, "
+                             f"got {lev['derivative']!r}")
+        cg = lev["current_gain"]  # a finite number or "ideal" (the type check refuses the rest)
+        if cg != _IDEAL and not cg > 0:
+            raise ValueError(f"levitation.current_gain must be a number > 0 (V/A) or \"ideal\", got {cg!r}")
 
     # -- models --------------------------------------------------------------
     @property
@@ -274,6 +373,21 @@ class Config:
         return None if p is None else np.atleast_1d(np.asarray(p, float))
 
     @property
+    def levitation_type(self) -> str:
+        """``levitation.type``: ``"linear"`` or ``"ems"``."""
+        return str(self.data["levitation"]["type"])
+
+    @property
+    def is_ems(self) -> bool:
+        """Whether the vehicle levitates on controlled electromagnets (``levitation.type = "ems"``)."""
+        return self.levitation_type == "ems"
+
+    def stability_position(self) -> float | None:
+        """``stability.position`` (m, the front frame), ``None`` when the file leaves it out."""
+        p = self.data["stability"]["position"]
+        return None if p is None else float(p)
+
+    @property
     def guideway_type(self) -> str:
         """The registry name of the guideway (``guideway.rigid = true`` is ``"rigid"``)."""
         gw = self.data["guideway"]
@@ -287,9 +401,15 @@ class Config:
         return suspension_of(self.data["suspension"])
 
     def vehicle(self):
-        """The vehicle of ``[vehicle]``, built by its registry entry."""
+        """The vehicle of ``[vehicle]`` (with the levitation law of ``[levitation]``), built by
+        its registry entry."""
         v = self.data["vehicle"]
-        return VEHICLE_TYPES[v["type"]].build(v, self.suspension, self.gap_rate)
+        build = VEHICLE_TYPES[v["type"]].build
+        if not self.is_ems:
+            return build(v, self.suspension, self.gap_rate)
+        sus = self.data["suspension"]
+        return build(v, self.suspension, self.gap_rate,
+                     levitation=ems_levitation(self.data["levitation"], sus["kp"], sus["cp"]))
 
     @property
     def rough(self) -> bool:
@@ -358,6 +478,9 @@ class Config:
             for k, v in values.items():
                 if v is None or (section == "vehicle" and k != "type" and k not in VEHICLE_TYPES[vtype].keys):
                     continue
+                if (section == "levitation" and k != "type" and not self.is_ems) or \
+                        (section == "suspension" and k in ("kp", "cp") and self.is_ems):
+                    continue
                 if isinstance(v, bool):
                     lines.append(f"{k} = {'true' if v else 'false'}")
                 elif isinstance(v, str):
@@ -368,6 +491,19 @@ class Config:
                     lines.append(f"{k} = {v!r}")
             lines.append("")
         return "\n".join(lines)
+
+
+def _frame_mass_total(vehicle: dict, given: set):
+    """``vehicle.frame_mass_total`` is the sum of ``vehicle.frame_masses`` when these are given
+    (both given: they must agree)."""
+    masses = vehicle["frame_masses"]
+    if masses is None:
+        return
+    total = float(sum(masses))
+    if "vehicle.frame_mass_total" in given and not math.isclose(vehicle["frame_mass_total"], total, rel_tol=1e-9):
+        raise ValueError(f"vehicle.frame_mass_total must be the sum of vehicle.frame_masses ({total:.6g} kg), got "
+                         f"{vehicle['frame_mass_total']!r}; give one of them")
+    vehicle["frame_mass_total"] = total
 
 
 def load_config(path: str | Path | None = None) -> Config:

@@ -307,8 +307,8 @@ class MaglevCar(AbstractVehicle):
 
     DOFs per car: ``[z_f,1, …, z_f,n, z_v, θ_v]`` (eq. 21; no ``θ_v`` with ``pitch=False``).
     Frame ``i`` stands ``d_i`` behind the front frame (``frame_offsets``, default
-    ``0, L_v/4, L_v/2, 3L_v/4``) and ``l_i = c − d_i`` ahead of the body's centre of
-    gravity (``c = cg_offset`` behind the front frame, default the centroid of the
+    ``(i − 1) L_v/n``: ``0, L_v/4, L_v/2, 3L_v/4`` for the paper's four) and ``l_i = c − d_i``
+    ahead of the body's centre of gravity (``c = cg_offset`` behind the front frame, default the centroid of the
     offsets: ``3L_v/8``, so ``l = +3/8, +1/8, −1/8, −3/8 L_v`` for the paper's car); the
     contact of frame ``i`` of car ``j`` is ``j · car_spacing + d_i`` behind the front contact.
 
@@ -407,7 +407,7 @@ class MaglevCar(AbstractVehicle):
         """``d_i`` (m): each frame's distance behind the car's front frame."""
         if self.frame_offsets is not None:
             return self.frame_offsets
-        return jnp.arange(4) * self.length / 4.0
+        return jnp.arange(self.frames_per_car) * self.length / self.frames_per_car
 
     def masses_in_car(self) -> jax.Array:
         """``m_f,i`` (kg) of the frames of one car."""

@@ -41,7 +41,7 @@ from ..model.guideway import AbstractGuideway, RigidGuideway
 from .options import SolverError
 
 __all__ = ["Stability", "default_position", "equilibrium", "jacobian", "stability", "stability_along",
-           "simulate_standing", "fit_growth", "check_position"]
+           "simulate_standing", "fit_growth", "check_position", "stability_boundary"]
 
 _NEWTON_STEPS = 12
 
@@ -222,8 +222,8 @@ def simulate_standing(guideway, vehicle, position=None, duration=10.0, *, pertur
         perturbation = jnp.zeros_like(s_eq).at[0 if sys.n_modes else 0].set(1e-5)
     ts = jnp.linspace(0.0, duration, n_save)
     sol = diffrax.diffeqsolve(
-        diffrax.ODETerm(lambda t, s, args: f(s)), diffrax.Kvaerno5(), t0=0.0, t1=duration, dt0=None,
-        y0=s_eq + perturbation, saveat=diffrax.SaveAt(ts=ts),
+        diffrax.ODETerm(lambda t, s, args: f(s)), diffrax.Tsit5(), t0=0.0, t1=duration, dt0=None,
+        y0=s_eq + perturbation, saveat=diffrax.SaveAt(ts=ts),  # the loop is not stiff: |λ| <= a few 100 1/s
         stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol), max_steps=max_steps, throw=False)
     if is_concrete(sol.result) and sol.result != diffrax.RESULTS.successful:
         raise SolverError(f"the standing-vehicle integration failed ({sol.result}); raise max_steps")
@@ -261,3 +261,36 @@ def fit_growth(t, signal, *, skip: float = 0.0):
     rate = np.polyfit(tp, np.log(hp), 1)[0]
     freq = 1.0 / (2.0 * np.mean(np.diff(tp)))
     return float(rate), float(freq)
+
+
+def stability_boundary(growth_rate_of, low, high, *, tol=1e-6, max_iter=80):
+    """The parameter value where the growth rate changes sign, by bisection.
+
+    Arguments:
+        growth_rate_of: ``p -> growth rate`` (1/s), e.g.
+            ``lambda k: stability(g, car_with(k), X).growth_rate``.
+        low, high: a bracket, the growth rate of opposite signs at its ends.
+        tol: bracket width to stop at (in the parameter's unit).
+        max_iter: most bisection steps.
+
+    Returns:
+        ``(p, (low, high))``: the midpoint of the final bracket and the bracket.
+
+    Raises:
+        ValueError: the growth rates at ``low`` and ``high`` have the same sign.
+    """
+    lo, hi = float(low), float(high)
+    g_lo, g_hi = float(growth_rate_of(lo)), float(growth_rate_of(hi))
+    if np.sign(g_lo) == np.sign(g_hi):
+        raise ValueError(f"stability_boundary: the growth rate has the same sign at {lo:g} ({g_lo:.4g} 1/s) and "
+                         f"{hi:g} ({g_hi:.4g} 1/s); widen the bracket")
+    for _ in range(max_iter):
+        if hi - lo <= tol:
+            break
+        mid = 0.5 * (lo + hi)
+        g_mid = float(growth_rate_of(mid))
+        if np.sign(g_mid) == np.sign(g_lo):
+            lo, g_lo = mid, g_mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi), (lo, hi)

@@ -26,11 +26,15 @@ from .speeds import check_speeds, parse_speeds
 from .store import ChunkStore, pad_to
 from ..outputs.metrics import peak_abs
 from ..solvers.adaptive import SolverConfig, simulate
-from ..model.vehicle import G
+from ..model.vehicle import G, assemble
+from ..outputs.levitation import levitation_metrics
 
 __all__ = ["speed_sweep", "parse_speeds", "sweep_table"]  # parse_speeds re-exported from .speeds
 
 _FIELDS = ("max_deflection_m", "static_deflection_m", "car_body_accel_peak_g", "success")
+_MAGNET_FIELDS = ("air_gap_min_m", "current_peak_a", "contact", "contact_time_s")
+"""What a sweep adds per speed for a levitation law with a magnet
+(:func:`~maglev_jax.outputs.levitation.levitation_metrics`)."""
 FORMAT_VERSION = 1
 
 
@@ -42,7 +46,9 @@ def _batch(guideway, vehicle, speeds, tail_s, probes, irregularity, solver):
     def one(V):
         r = simulate(guideway, vehicle, V, irregularity=irregularity, tail_s=tail_s, probes=probes, solver=solver)
         peak = peak_abs(r.car_body_accel) / G if r.car_body_accel.shape[-1] else jnp.nan
-        return r.max_deflection(), r.static_deflection, peak, r.success, r.probes
+        lev = levitation_metrics(r, assemble(vehicle).levitation.gap_min) if "gap" in r.levitation else {}
+        return r.max_deflection(), r.static_deflection, peak, r.success, r.probes, \
+            {k: lev[k] for k in _MAGNET_FIELDS if k in lev}
 
     return jax.vmap(one)(speeds)
 
@@ -53,9 +59,10 @@ def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, so
     probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
     out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
                                 irregularity, solver))
-    mx, st, peak, ok, pr = (np.asarray(v)[: speeds.size] for v in out)
+    mx, st, peak, ok, pr = (np.asarray(v)[: speeds.size] for v in out[:5])
     return {"speeds": speeds, "max_deflection_m": mx, "static_deflection_m": st,
-            "car_body_accel_peak_g": peak, "success": ok, "probes": pr[0]}
+            "car_body_accel_peak_g": peak, "success": ok, "probes": pr[0],
+            **{k: np.asarray(v)[: speeds.size] for k, v in out[5].items()}}
 
 
 def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: SolverConfig | None = None,
@@ -83,7 +90,9 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
     Returns:
         Dict of numpy arrays: ``speeds`` ``(n_v,)``; ``max_deflection_m``,
         ``static_deflection_m``, ``daf`` ``(n_v, n_p)``; ``car_body_accel_peak_g``
-        ``(n_v,)`` (NaN for moving forces); ``success`` ``(n_v,)``; ``probes``;
+        ``(n_v,)`` (NaN for moving forces); ``success`` ``(n_v,)``; ``probes``; for a
+        levitation law with a magnet (EMS) also ``air_gap_min_m``, ``current_peak_a``,
+        ``contact`` and ``contact_time_s`` ``(n_v,)``;
         and ``n_computed_chunks`` (chunks computed in this call), ``complete``.
         Metrics of a speed whose run failed (``success`` false) are NaN.
 
@@ -142,6 +151,8 @@ def _assemble(chunks, guideway, n_done):
         for f in _FIELDS:
             parts[f].append(np.asarray(r[f]))
     out = {f: np.concatenate(v) for f, v in parts.items()}
+    magnet = {f: np.concatenate([np.asarray(r[f]) if r is not None else np.full(p.size, np.nan) for p, r in chunks])
+              for f in _MAGNET_FIELDS if done and f in done[0]}
     ok = out["success"].astype(bool)
     mx, st, peak = (np.array(out[f], float) for f in _FIELDS[:3])
     mx[~ok], st[~ok], peak[~ok] = np.nan, np.nan, np.nan
@@ -156,6 +167,7 @@ def _assemble(chunks, guideway, n_done):
         "daf": daf,
         "car_body_accel_peak_g": peak,
         "success": ok,
+        **magnet,
         "n_computed_chunks": n_done,
         "complete": len(done) == len(chunks),
     }

@@ -143,7 +143,8 @@ def test_linear_rows_equal_the_direct_accelerations(vehicle):
     rng = np.random.default_rng(1)
     n, nv = g.n_modes, sys_.vehicle.n_dof
     z = rng.normal(size=2 * n + 2 * nv) * 1e-3
-    state = (jnp.asarray(z[:n]), jnp.asarray(z[n:2 * n]), jnp.asarray(z[2 * n:2 * n + nv]), jnp.asarray(z[2 * n + nv:]), jnp.zeros(0))
+    state = (jnp.asarray(z[:n]), jnp.asarray(z[n:2 * n]), jnp.asarray(z[2 * n:2 * n + nv]),
+             jnp.asarray(z[2 * n + nv:]), jnp.zeros(0))
     on = sys_.on_guideway(t)
     qdd, Ydd, _ = sys_.accelerations(t, state, on)
     x = sys_.contact_positions(t)

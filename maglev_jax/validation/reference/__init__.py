@@ -3,8 +3,11 @@
 This package re-implements, with plain NumPy and SciPy only, the equations that
 the JAX solver of ``maglev_jax`` integrates (see ``MODEL.md``): a flexible
 guideway described by modal superposition, coupled to a vehicle (moving
-forces, a sprung mass, or one or more six-degree-of-freedom maglev cars)
-through linearised primary (magnet) and secondary suspensions.
+forces, a sprung mass, or one or more maglev cars: the paper's six-degree-of-freedom
+car or a car body with or without pitch on any number of frames) through the
+linearised primary (magnet) and secondary suspensions, or through the
+electromagnets, coils and gap controllers of the EMS levitation law (MODEL.md
+section 8).
 
 It deliberately imports nothing from the rest of ``maglev_jax`` (its modules
 import only one another): it is used
@@ -47,16 +50,22 @@ Modules
 * :mod:`.beam`: the modal model of the guideway (:func:`two_span_symmetric_roots`,
   :class:`ReferenceBeam`, :func:`beam_reference`);
 * :mod:`.static`: :func:`static_deflection_reference`;
-* :mod:`.vehicle`: :data:`G`, :func:`matrices_6dof`, :func:`assemble_maglev_cars`
-  and the generic linear vehicle description;
+* :mod:`.vehicle`: :data:`G`, :func:`matrices_6dof`, :func:`assemble_maglev_cars`,
+  :func:`assemble_cars` (any frame layout), :func:`static_loads` and the generic
+  vehicle description;
+* :mod:`.coupled`: the coupled right-hand side ``[q, q', Y, Y', w]``;
+* :mod:`.ems`: :class:`EMSLaw` (magnet, coil, PD gap controller) and
+  :func:`stability_reference` (eigenvalues of the frozen system at its static
+  equilibrium);
 * :mod:`.integrate`: :func:`simulate_reference`, the piecewise time integration.
 """
 
 from .beam import ReferenceBeam, beam_reference, two_span_symmetric_roots
+from .ems import EMSLaw, stability_reference
 from .fe import fe_frequencies
 from .integrate import simulate_reference
 from .static import static_deflection_reference
-from .vehicle import G, assemble_maglev_cars, matrices_6dof
+from .vehicle import G, assemble_cars, assemble_maglev_cars, matrices_6dof, static_loads
 
 __all__ = [
     "G",
@@ -67,5 +76,9 @@ __all__ = [
     "static_deflection_reference",
     "matrices_6dof",
     "assemble_maglev_cars",
+    "assemble_cars",
+    "static_loads",
+    "EMSLaw",
+    "stability_reference",
     "simulate_reference",
 ]
