@@ -58,6 +58,7 @@ nav:
   - Command line: cli.md
   - Monte Carlo studies: montecarlo.md
   - Suspension optimisation: optimisation.md
+  - Electromagnetic levitation: ems.md
   - Performance: performance.md
   - Benchmark report: benchmarks.md
   - Reliability: reliability.md

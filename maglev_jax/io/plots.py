@@ -14,7 +14,7 @@ from ..model.vehicle import G  # noqa: E402
 from ..model.spectra import profile_psd_estimate  # noqa: E402
 
 __all__ = ["plot_response", "plot_profile_psd", "plot_sweep", "plot_optimization_history", "plot_before_after",
-           "plot_pareto"]
+           "plot_pareto", "plot_growth_rate", "plot_levitation"]
 
 
 def plot_response(response, path, title: str | None = None, probe_labels=None):
@@ -268,6 +268,70 @@ def plot_pareto(front, path):
     ax.set_title(f"Pareto front: ride index vs {name}")
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_growth_rate(values, beam, rigid, path, *, boundary=None, xlabel="current-loop gain k_I (V/A)",
+                     published=None):
+    """Growth rate of the vehicle–guideway loop against a parameter, on the beam and on rigid track.
+
+    Arguments:
+        values: the parameter values.
+        beam, rigid: growth rates (1/s) at them.
+        path: output PNG.
+        boundary: the parameter at the stability boundary (vertical line), or ``None``.
+        xlabel: the parameter's label with its unit.
+        published: optional ``[(value, growth rate), ...]`` points to mark.
+
+    Returns:
+        The path written.
+    """
+    fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
+    ax.plot(values, beam, label="elastic guideway")
+    ax.plot(values, rigid, "--", label="rigid guideway")
+    ax.axhline(0.0, color="k", lw=0.8)
+    if boundary is not None:
+        ax.axvline(boundary, color="C3", lw=0.8, label=f"boundary {boundary:.3f}")
+    if published:
+        ax.plot(*zip(*published), "ko", ms=4, label="published")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("growth rate Re λ (1/s)")
+    ax.legend(loc="best")
+    ax.grid(alpha=0.3)
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)
+
+
+def plot_levitation(response, path, title: str | None = None):
+    """Absolute air gap and coil current of every magnet against time.
+
+    Arguments:
+        response: a :class:`~maglev_jax.outputs.response.Response` of a vehicle on magnets.
+        path: output PNG.
+        title: figure title.
+
+    Returns:
+        The path written.
+    """
+    t = np.asarray(response.t)
+    gap = np.asarray(response.levitation["gap"])
+    cur = np.asarray(response.levitation["current"])
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True, constrained_layout=True)
+    for i in range(gap.shape[1]):
+        axes[0].plot(t, 1e3 * gap[:, i], label=f"magnet {i + 1}")
+        axes[1].plot(t, cur[:, i], label=f"magnet {i + 1}")
+    axes[0].set_ylabel("air gap δ (mm)")
+    axes[0].set_title(title or f"V = {float(response.speed):.1f} m/s")
+    axes[1].set_ylabel("coil current (A)")
+    axes[1].set_xlabel("time (s)")
+    for ax in axes:
+        ax.legend(loc="best")
+        ax.grid(alpha=0.3)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -10,15 +10,30 @@ and frame accelerations, and their relative differences.
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import equinox as eqx
+import jax
 import numpy as np
 
+from ..io.plots import plot_growth_rate, plot_levitation
 from ..model.ems import EMSLevitation, equivalent_gains
-from ..model.presets import EMS_MAGNET, TABLE2_VEHICLE, TABLE5_INITIAL, paper_car, paper_guideway, paper_suspension
+from ..model.presets import (
+    EMS_MAGNET,
+    LI2015_CASE,
+    TABLE2_VEHICLE,
+    TABLE5_INITIAL,
+    li2015_case,
+    paper_car,
+    paper_guideway,
+    paper_suspension,
+)
 from ..model.vehicle import MaglevCar
 from ..outputs.metrics import ride_metrics
 from ..solvers.adaptive import SolverConfig, simulate
+from ..solvers.stability import stability, stability_boundary
 
-__all__ = ["ems_car", "ems_linear_comparison"]
+__all__ = ["ems_car", "ems_linear_comparison", "growth_rate_curve", "ems_figures"]
 
 
 def ems_car(nominal_gap=EMS_MAGNET["nominal_gap"], current_gain=None, derivative="gap", **magnet) -> MaglevCar:
@@ -84,3 +99,50 @@ def ems_linear_comparison(speed=150.0, *, nominal_gap=EMS_MAGNET["nominal_gap"],
     e_lin, e_ems = np.asarray(runs["linear"].air_gap), np.asarray(runs["ems"].air_gap)
     out["gap_history_difference"] = float(np.max(np.abs(e_ems - e_lin)) / np.max(np.abs(e_lin)))
     return out
+
+
+def growth_rate_curve(current_gains, case=li2015_case):
+    """Growth rate of the reference case on the beam and on rigid track against ``k_I``.
+
+    Arguments:
+        current_gains: ``k_I`` values (V/A).
+        case: ``k_I -> (guideway, vehicle, position)`` (default :func:`~maglev_jax.model.presets.li2015_case`).
+
+    Returns:
+        ``(beam, rigid, boundary)``: growth rates (1/s) as arrays, and the ``k_I`` of the
+        stability boundary between 65 and 80 V/A (bisection; ``None`` if not bracketed).
+    """
+    g, car, X = case(65.0)
+
+    def rates(k):
+        c = eqx.tree_at(lambda c: c.levitation.current_gain, car, k)
+        return stability(g, c, X).growth_rate, stability(g, c, X, rigid=True).growth_rate
+
+    f = jax.jit(rates)
+    beam, rigid = (np.asarray(v) for v in jax.jit(jax.vmap(rates))(np.asarray(current_gains, float)))
+    try:
+        boundary, _ = stability_boundary(lambda k: f(k)[0], 65.0, 80.0, tol=1e-4)
+    except ValueError:
+        boundary = None
+    return beam, rigid, boundary
+
+
+def ems_figures(out_dir, *, quick: bool = False):
+    """The EMS figures of the docs: ``ems_growth_rate.png`` (the reference case against
+    ``k_I``, with the boundary and the published points) and ``ems_crossing.png`` (the
+    unit with ``k_I = 80`` V/A crossing its beam at 30 m/s: gap and current).
+
+    Returns:
+        ``{name: path}``.
+    """
+    out = Path(out_dir)
+    kI = np.linspace(40.0, 120.0, 17 if quick else 81)
+    beam, rigid, kb = growth_rate_curve(kI)
+    pub = [(k, v["beam"]) for k, v in LI2015_CASE["published"].items()]
+    paths = {"growth_rate": plot_growth_rate(kI, beam, rigid, out / "ems_growth_rate.png", boundary=kb,
+                                             published=pub)}
+    g, car, _ = li2015_case(80.0)
+    r = simulate(g, car, 30.0, tail_s=0.3)
+    paths["crossing"] = plot_levitation(r, out / "ems_crossing.png",
+                                        title="two-magnet unit, k_I = 80 V/A, crossing at 30 m/s")
+    return paths

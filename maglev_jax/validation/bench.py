@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import reference
+from .bench_ems import print_ems_table, run_ems_benchmark
 from ..io.config import Config
 from ..model.coupling import CoupledSystem
 from ..outputs.metrics import ride_index, rms
@@ -180,6 +181,7 @@ def run_benchmark(quick: bool = False, log=print) -> dict:
     out["rel_error"]["fast_batched_f64"] = best_f["rel_error_peak"]
     out["rel_error"]["fast_batched_f32"] = fast["f32"][0]["rel_error_peak"] if fast["f32"] else None
     out["floor"]["fast"] = fast["floor"]
+    out["ems"] = run_ems_benchmark(quick, log)
     out["peak_rss_mb"] = _peak_rss_mb()
     return out
 
@@ -569,4 +571,6 @@ def print_table(res: dict, log=print):
                 f"{e['n_steps']} | {e['window_s']:.2f} | {e['compile_s']:.1f} |")
         log(f"headline: batched {res['batched_s_per_sim'] * 1e3:.3f} ms/sim = {res['speedup_vs_baseline']:.0f}x the "
             f"baseline; gradient {res['grad_over_forward']:.2f}x forward; compile up to {res['compile_s']:.1f} s")
+    if "ems" in res:
+        print_ems_table(res["ems"], log)
     log(f"peak memory (RSS): {res['peak_rss_mb']:.0f} MB")

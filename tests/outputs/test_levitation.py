@@ -24,7 +24,7 @@ def test_contact_event_time_and_frame_are_interpolated():
 def test_energy_balance_along_an_ems_crossing():
     """The beam's energy rate equals the power of the contact loads (magnets and static
     loads) minus the modal damping loss: the integrated balance closes to 1e-4 of the
-    energy change (trapezoidal rule on 8001 instants; measured 2e-6), and leaving out
+    energy change (trapezoidal rule on 8001 instants; measured 3.2e-7), and leaving out
     the damping loss breaks it by far more."""
     g, car, _ = li2015_case(80.0, n_modes=4)
     r = mj.simulate(g, car, 30.0, tail_s=0.3, solver=mj.SolverConfig(rtol=1e-10, atol=1e-12, n_save=8001))

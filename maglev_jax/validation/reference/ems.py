@@ -118,13 +118,18 @@ class EMSLaw:
         return self.Ce * i**2 / deff**2 - self.W, wd, i, delta
 
 
-def levitation_law(lev, vm):
+def levitation_law(lev, vm, sus=None):
     """The levitation law of a configuration: ``None`` for the linear primary.
 
     Arguments:
         lev: ``config.get("levitation")``: ``None`` or ``{"type": "linear"}`` (the
             suspension's ``kp``, ``cp``), or ``{"type": "ems", ...}`` (:class:`EMSLaw`).
+            A ``gap_gain`` or ``velocity_gain`` of ``None`` (a parameter file's default)
+            is the gain whose small-signal magnet equals the suspension's linear primary:
+            with ``F_i = 2W/i0``, ``F_delta = 2W/delta0``, ``k_P = (kp + F_delta)/F_i``,
+            ``k_D = cp/F_i`` (the suspension's ``kp``, ``cp``, default Table 5's).
         vm: :func:`~.vehicle.vehicle_model` dict (static loads ``W``).
+        sus: the configuration's ``"suspension"`` section (for the default gains).
 
     Returns:
         ``None`` or an :class:`EMSLaw`.
@@ -136,6 +141,19 @@ def levitation_law(lev, vm):
         raise ValueError(f"levitation.type must be 'linear' or 'ems', got {kind!r}")
     if len(vm["Minv"]) == 0:
         raise ValueError("the EMS law needs a vehicle with DOFs (a sprung mass or a maglev car)")
+    lev = dict(lev)
+    if lev.get("gap_gain") is None or lev.get("velocity_gain") is None:
+        sus = sus or {}
+        W = np.asarray(vm["W"], float)
+        Ce = MU0 * float(lev.get("turns", 270.0)) ** 2 * float(lev.get("pole_area", 0.115)) / 4.0
+        d0 = float(lev.get("nominal_gap", 0.010))
+        i0 = d0 * np.sqrt(W / Ce)
+        Fi, Fd = 2.0 * W / i0, 2.0 * W / d0
+        kp, cp = float(sus.get("kp", 2.95e7)), float(sus.get("cp", 537500.0))
+        if lev.get("gap_gain") is None:
+            lev["gap_gain"] = (kp + Fd) / Fi
+        if lev.get("velocity_gain") is None:
+            lev["velocity_gain"] = cp / Fi
     return EMSLaw(lev, vm["W"])
 
 
@@ -209,7 +227,7 @@ def stability_reference(config, position, rigid=False, beam_method="auto", eleme
     lev = config.get("levitation", None)
     linear = lev is None or lev.get("type", "linear") == "linear"
     vm = vehicle_model(config["vehicle"], config.get("suspension", {}) or {}, primary=linear)
-    law = levitation_law(lev, vm)
+    law = levitation_law(lev, vm, config.get("suspension", {}) or {})
     x = float(position) - vm["d"]
     on = ((x > 0.0) & (x < gwm.total_length)) if gwm.beam is not None else np.zeros(len(x), bool)
     rhs = RightHandSide(gwm, vm, 0.0, True, irregularity_function(None, 0.0), on, law)

@@ -232,7 +232,7 @@ def simulate_reference(config: dict, t_eval=None, probes=None,
     gwm = guideway_model(gw, beam_method, elements_per_span)
     linear = lev is None or lev.get("type", "linear") == "linear"
     vm = vehicle_model(veh, sus, primary=linear)
-    law = levitation_law(lev, vm)
+    law = levitation_law(lev, vm, sus)
     d = vm["d"]
     t_end = (gwm.total_length + (d.max() if len(d) else 0.0)) / V + tail
     t_eval, t_final = _time_grid(t_end, t_eval, n_eval)
