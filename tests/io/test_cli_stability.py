@@ -207,7 +207,7 @@ def test_optimize_refuses_ems_naming_the_alternative(files):
 def test_montecarlo_fast_engine_refuses_ems(files):
     rc, out, err = run("montecarlo", "--params", files["sim"], "--engine", "fast", "--realizations", 2)
     assert rc == 2 and out == ""
-    assert_one_line_error(err, "--engine fast", "--engine diffrax")
+    assert_one_line_error(err, "--engine fast", "--engine fixed-step")
 
 
 # ---------------------------------------------------------------------------
