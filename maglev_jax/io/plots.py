@@ -301,10 +301,7 @@ def plot_growth_rate(values, beam, rigid, path, *, boundary=None, xlabel="curren
     ax.set_ylabel("growth rate Re λ (1/s)")
     ax.legend(loc="best")
     ax.grid(alpha=0.3)
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def plot_levitation(response, path, title: str | None = None):
@@ -332,6 +329,11 @@ def plot_levitation(response, path, title: str | None = None):
     for ax in axes:
         ax.legend(loc="best")
         ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def _save(fig, path):
+    """Write ``fig`` to ``path`` (PNG, 120 dpi), creating the folder; close it; return the path."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)

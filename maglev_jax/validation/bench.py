@@ -33,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import reference
+from ._timing import timed as _timed
 from .bench_ems import print_ems_table, run_ems_benchmark
 from ..io.config import Config
 from ..model.coupling import CoupledSystem
@@ -53,19 +54,6 @@ _FAST = {
     "tsit5 fixed dt 5e-4": dict(dt=5e-4),
     "tsit5 fixed dt 2e-4": dict(dt=2e-4),
 }
-
-
-def _timed(f, *args, repeats=3):
-    """(first call incl. compile, best of ``repeats`` later calls), seconds."""
-    t = time.perf_counter()
-    jax.block_until_ready(f(*args))
-    first = time.perf_counter() - t
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        jax.block_until_ready(f(*args))
-        best = min(best, time.perf_counter() - t)
-    return first, best
 
 
 def _peak_rss_mb():

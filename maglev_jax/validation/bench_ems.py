@@ -29,21 +29,9 @@ from ..solvers.adaptive import SolverConfig, simulate
 from ..solvers.stability import stability
 from ..studies.montecarlo import fixed_step_chunk_runner, run_metrics, run_study
 from . import reference
+from ._timing import timed as _best
 
 __all__ = ["run_ems_benchmark", "print_ems_table"]
-
-
-def _best(f, *args, repeats=3):
-    """``(first call s, best of repeats s)`` of a jitted function."""
-    t = time.perf_counter()
-    jax.block_until_ready(f(*args))
-    first = time.perf_counter() - t
-    best = np.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        jax.block_until_ready(f(*args))
-        best = min(best, time.perf_counter() - t)
-    return first, best
 
 
 def _gains(car, p):
