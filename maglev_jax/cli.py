@@ -35,7 +35,8 @@ from .solvers.resolution import ResolutionWarning, check_resolution
 from .solvers.stability import check_position, default_position
 from .studies.montecarlo import run_study
 from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
-from .studies.sweep import speed_sweep, sweep_table
+from .studies.engines import pick_engine
+from .studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweep, sweep_table
 from .validation.bench import print_table, run_benchmark
 
 
@@ -90,9 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spans", default=None, metavar="LIST", help="span counts, e.g. 1,2 (default: guideway.n_spans)")
     p.add_argument("--speeds", default="25:150:5", metavar="SPEC",
                    help="start:stop:step or a comma-separated list in m/s (default 25:150:5)")
-    p.add_argument("--chunk-size", type=int, default=8, metavar="C",
-                   help="speeds per batched call and per saved progress file (8)")
+    p.add_argument("--chunk-size", type=int, default=None, metavar="C",
+                   help="speeds per batched call and per saved progress file (default: all speeds on the fast "
+                        "engine, 8 on diffrax)")
     p.add_argument("--resume", action="store_true", help="continue the sweep found in --out")
+    p.add_argument("--engine", choices=("fast", "diffrax"), default=None,
+                   help="fast: step maps of one shared plan in position (default for a linear vehicle); "
+                        "diffrax: the adaptive solver (default for levitation.type = 'ems')")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("optimize", help="optimise the suspension for ride comfort (paper section 5.4)")
@@ -282,6 +287,31 @@ def _short_list(items, n=10):
     return text + (f", ... ({len(items)} in all)" if len(items) > n else "")
 
 
+def _sweep_guideways(configs, speeds, args) -> dict:
+    """``speed_sweep`` of every span count, one after the other (two sweeps run at
+    once in threads hung XLA's CPU runtime).
+
+    Returns:
+        ``{n_spans: result}`` in the order of ``configs``.
+
+    Raises:
+        InputError: bad input found by a sweep.
+    """
+    results = {}
+    for n, c in configs.items():
+        g, v = c.build()
+        identity = {"parameters": json.loads(json.dumps(c.data))}
+        try:
+            engine = pick_engine(v, args.engine, SWEEP_ENGINES, "diffrax")
+            chunk = args.chunk_size if args.chunk_size is not None or engine == "fast" else 8
+            results[n] = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(max(speeds)), chunk_size=chunk,
+                                     out_dir=args.out, resume=args.resume, identity=identity,
+                                     prefix=f"sweep_{n}span", engine=engine)
+        except ValueError as e:
+            raise InputError(str(e)) from None
+    return results
+
+
 def cmd_sweep(args) -> int:
     cfg = _load(args)
     try:
@@ -293,7 +323,7 @@ def cmd_sweep(args) -> int:
         raise InputError(msg) from None
     if cfg.probes is not None:
         raise InputError("simulation.probes cannot be used with sweep over several span counts; leave it out")
-    if args.chunk_size < 1:
+    if args.chunk_size is not None and args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if args.resume and not args.out:
         raise InputError("--resume needs --out DIR (the directory of the interrupted sweep)")
@@ -312,14 +342,7 @@ def cmd_sweep(args) -> int:
     t0 = time.perf_counter()
     n_computed = 0
     try:
-        for n, c in configs.items():
-            g, v = c.build()
-            identity = {"parameters": json.loads(json.dumps(c.data))}
-            try:
-                r = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(max(speeds)), chunk_size=args.chunk_size,
-                                out_dir=args.out, resume=args.resume, identity=identity, prefix=f"sweep_{n}span")
-            except ValueError as e:
-                raise InputError(str(e)) from None
+        for n, r in _sweep_guideways(configs, speeds, args).items():
             n_computed += r["n_computed_chunks"]
             results[n], names[n] = r, probe_names(r["probes"].size, True)
             bad = [s for s, ok in zip(speeds, r["success"]) if not ok]
@@ -340,7 +363,10 @@ def cmd_sweep(args) -> int:
     out["wall_s"] = time.perf_counter() - t0
     out["n_computed_chunks"] = n_computed
     out["failed_speeds_m_s"] = failed
-    out["metadata"] = _metadata(cfg, "sweep", None, speeds_m_s=speeds, spans=spans, chunk_size=args.chunk_size)
+    out["engine"] = next(iter(results.values()))["engine"] if results else None
+    out["chunk_size"] = next(iter(results.values()))["chunk_size"] if results else args.chunk_size
+    out["metadata"] = _metadata(cfg, "sweep", None, speeds_m_s=speeds, spans=spans, chunk_size=out["chunk_size"],
+                                engine=out["engine"])
     md, csv = sweep_table(results, names, TABLE3_DAF)
     if args.out:
         atomic_write_text(Path(args.out, "sweep.md"), md)

@@ -60,7 +60,7 @@ import numpy as np
 from .._checks import is_concrete
 from ..model.coupling import CoupledSystem
 from ..model.irregularity import CosineSum, HermiteProfile, LinearProfile
-from ..model.vehicle import assemble, state_space
+from ..model.vehicle import assemble
 from .options import SolverConfig
 
 __all__ = ["ResolutionWarning", "beam_frequency_max", "check_resolution", "resolution_issues", "shortest_wavelength",
@@ -156,14 +156,31 @@ def resolution_issues(guideway, vehicle, speed, *, solver=None, tail_s=0.5, irre
         return _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min)
 
 
+def _vehicle_frequency_max(veh) -> float:
+    """Largest ``|λ|`` of the vehicle's state matrix on rigid track (rad/s), the
+    ``A`` of :func:`~maglev_jax.model.vehicle.state_space`, in numpy (a check on
+    concrete numbers: no JAX operation to compile); a nonlinear law by its
+    small-signal law.
+
+    Arguments:
+        veh: the assembled vehicle, with DOFs.
+
+    Returns:
+        ``max |eig(A)|``, ``A = [[0, I], [−M⁻¹K, −M⁻¹C]]``.
+    """
+    M, C, K = (np.asarray(a, float) for a in veh.linearized().rigid_track_matrices())
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
 def _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min):
     V = float(np.max(np.asarray(speed, float)))
     veh = assemble(vehicle)
     omega_beam = beam_frequency_max(guideway)
     omega_veh = 0.0
     if veh.has_dofs:
-        A = np.asarray(state_space(veh.linearized())[0], float)  # a nonlinear law: its small-signal law
-        omega_veh = float(np.max(np.abs(np.linalg.eigvals(A))))
+        omega_veh = _vehicle_frequency_max(veh)
     omega_max = max(omega_beam, omega_veh)
     lam = wavelength_min if wavelength_min is not None else shortest_wavelength(irregularity)
     lam = None if lam is None else float(lam)

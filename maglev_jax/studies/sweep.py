@@ -12,6 +12,7 @@ metrics are NaN, never a number that looks right.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -23,13 +24,16 @@ from ..io.files import run_metadata
 from ..solvers.adaptive import _check_inputs, _check_types
 from ..solvers.resolution import check_resolution
 from .speeds import check_speeds, parse_speeds
+from .engines import pick_engine
 from .store import ChunkStore, pad_to
 from ..outputs.metrics import peak_abs
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.vehicle import G, assemble
+from ..solvers.fast import build_maps, default_dx, run_maps, step_plan
 from ..outputs.levitation import levitation_metrics
 
-__all__ = ["speed_sweep", "parse_speeds", "sweep_table"]  # parse_speeds re-exported from .speeds
+# parse_speeds is re-exported from .speeds
+__all__ = ["speed_sweep", "parse_speeds", "sweep_table", "fast_plan", "ENGINES"]
 
 _FIELDS = ("max_deflection_m", "static_deflection_m", "car_body_accel_peak_g", "success")
 _MAGNET_FIELDS = ("air_gap_min_m", "current_peak_a", "contact", "contact_time_s")
@@ -53,12 +57,69 @@ def _batch(guideway, vehicle, speeds, tail_s, probes, irregularity, solver):
     return jax.vmap(one)(speeds)
 
 
-def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver):
-    """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed)."""
+@functools.partial(jax.jit, static_argnames=("plan", "tail_s", "method"))
+def _fast_batch(guideway, vehicle, speeds, probes, irregularity, plan, tail_s, method):
+    """The fast engine over ``speeds``: one step plan in position shared by every speed
+    (:func:`~maglev_jax.solvers.fast.step_plan` up to the fastest) and one compiled
+    program; the speeds run one after the other inside it (``lax.map``), each building
+    its step maps and consuming them, so memory holds one speed's maps. (A ``vmap`` over
+    the map build was no faster on CPU, and XLA's CPU runtime hung on it from four speeds
+    on; see docs/dev/log.md.)"""
+
+    def one(V):
+        o = run_maps(build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan, method=method),
+                     irregularity)
+        peak = o.get("car_body_accel_peak_g", jnp.nan)
+        pr = guideway.midspans() if probes is None else probes
+        return o["max_deflection_m"], o["static_deflection_m"], peak, o["success"], pr, {}
+
+    return jax.lax.map(one, speeds)
+
+
+SWEEP_REFINE = 2
+"""The fast sweep's crossing step is :func:`~maglev_jax.solvers.fast.default_dx` over
+this: the peak deflection (the DAF) is read from the step ends and their rates, and at
+the default step it is 8.5e-6 (relative) off a tight adaptive solution at 35 m/s on
+the paper's two spans, 2.0e-6 at half of it (measured; docs/performance.md)."""
+
+
+def fast_plan(guideway, vehicle, speeds, tail_s, irregularity=None, dx=None, method="gl6"):
+    """The step plan a fast sweep shares over ``speeds``.
+
+    Not uniform: the crossing in steps of at most ``dx`` (default
+    ``default_dx / SWEEP_REFINE`` at the slowest speed), the tail (``tail_s`` at every
+    speed) in the steps of ``default_dx`` at the fastest speed; in time, every speed's
+    tail steps are ``tail_s / n_tail``.
+
+    Arguments:
+        guideway, vehicle: the system (concrete geometry).
+        speeds: the sweep's speeds (m/s).
+        tail_s: free-vibration tail (s).
+        irregularity: the profile (its sample spacing bounds the step), or ``None``.
+        dx: the crossing's largest step (m), or ``None`` for the default.
+        method: the integration method.
+
+    Returns:
+        A :class:`~maglev_jax.solvers.fast.StepPlan`.
+    """
+    v_min, v_max = float(np.min(speeds)), float(np.max(speeds))
+    d0 = default_dx(guideway, v_min, irregularity, method=method)
+    dx = d0 / SWEEP_REFINE if dx is None else dx
+    return step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=v_max if tail_s > 0 else None, uniform=False,
+                     tail_dx=max(d0, dx))
+
+
+def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver, fast=None):
+    """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed);
+    ``fast = (plan, method)`` for the fast engine."""
     pad = pad_to(speeds, size)
     probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
-    out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
-                                irregularity, solver))
+    if fast is not None:
+        out = jax.device_get(_fast_batch(guideway, vehicle, jnp.asarray(pad), probes_a, irregularity, fast[0],
+                                         float(tail_s), fast[1]))
+    else:
+        out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
+                                    irregularity, solver))
     mx, st, peak, ok, pr = (np.asarray(v)[: speeds.size] for v in out[:5])
     return {"speeds": speeds, "max_deflection_m": mx, "static_deflection_m": st,
             "car_body_accel_peak_g": peak, "success": ok, "probes": pr[0],
@@ -67,7 +128,8 @@ def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, so
 
 def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: SolverConfig | None = None,
                 irregularity=None, chunk_size: int | None = None, out_dir=None, resume: bool = False,
-                identity: dict | None = None, prefix: str = "sweep", max_chunks: int | None = None):
+                identity: dict | None = None, prefix: str = "sweep", max_chunks: int | None = None,
+                engine: str | None = None, dx: float | None = None, method: str = "gl6"):
     """Simulate every speed of ``speeds``, vmapped over speeds.
 
     Arguments:
@@ -86,6 +148,13 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
         prefix: file-name prefix in ``out_dir`` (one per sweep sharing a directory).
         max_chunks: compute at most this many chunks (the rest is left for a
             later ``resume``; the result then has ``complete = False``).
+        engine: ``"fast"`` (the step maps of :mod:`maglev_jax.solvers.fast`, one plan
+            shared by the speeds, :func:`fast_plan`), ``"diffrax"`` (the adaptive
+            solver, ``solver``) or ``None`` (default): ``"diffrax"`` when ``solver`` is
+            given or the vehicle is nonlinear (which the fast engine refuses), else
+            ``"fast"``.
+        dx, method: the fast engine's crossing step (m; default :func:`fast_plan`'s)
+            and integration method.
 
     Returns:
         Dict of numpy arrays: ``speeds`` ``(n_v,)``; ``max_deflection_m``,
@@ -103,6 +172,8 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
     Warns:
         ResolutionWarning: at the fastest speed (see :mod:`maglev_jax.solvers.resolution`).
     """
+    if engine is None and solver is not None:
+        engine = "diffrax"  # a solver given is a solver asked for
     solver = SolverConfig() if solver is None else solver
     speeds = check_speeds(speeds)
     check_positive("tail_s", tail_s, allow_zero=True)
@@ -116,8 +187,14 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
     check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s,
                      irregularity=irregularity, stacklevel=2)
 
+    engine = pick_engine(vehicle, engine, ENGINES, "diffrax")
+    fast = None
+    if engine == "fast":
+        fast = (fast_plan(guideway, vehicle, speeds, tail_s, irregularity, dx, method), method)
     starts = list(range(0, n_v, size))
-    ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size, **(identity or {})}
+    ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size,
+             **({"engine": "fast", "method": method, "dx_m": float(np.max(np.diff(fast[0].x)))} if fast else {}),
+             **(identity or {})}
     store = ChunkStore(out_dir, ident, meta_file=f"{prefix}_progress.json", resume=resume, what="sweep",
                        differ="parameters, speeds or chunk size differ",
                        header={"metadata": run_metadata(command="speed_sweep")} if out_dir is not None else None)
@@ -130,11 +207,17 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
             if not np.array_equal(res["speeds"], part):
                 raise ValueError(f"chunk file {str(store.path(name))!r} holds other speeds; choose another directory")
         elif max_chunks is None or n_done < max_chunks:
-            res = _run_chunk(guideway, vehicle, part, size, tail_s, probes, irregularity, solver)
+            res = _run_chunk(guideway, vehicle, part, size, tail_s, probes, irregularity, solver, fast)
             n_done += 1
             store.save(name, res)
         chunks.append((part, res))
-    return _assemble(chunks, guideway, n_done)
+    out = _assemble(chunks, guideway, n_done)
+    out["engine"] = engine
+    out["chunk_size"] = size
+    return out
+
+
+ENGINES = ("fast", "diffrax")
 
 
 def _assemble(chunks, guideway, n_done):

@@ -52,6 +52,19 @@ def test_daf_curve_against_fryba(fryba_sweep):
     assert np.argmax(r["daf"][:, 0]) == list(alphas).index(0.617)  # the maximum of the curve
 
 
+def test_fast_daf_curve_against_fryba_and_adaptive(fryba_sweep):
+    """Moving force over a simply supported beam: the fast sweep's DAF within 0.2 % of
+    Frýba's series and within 1e-5 of the adaptive sweep (dopri8, rtol 1e-10)."""
+    beam, alphas, r = fryba_sweep
+    f = speed_sweep(beam, mj.MovingForces([P]), r["speeds"], tail_s=0.0, engine="fast")
+    assert f["engine"] == "fast" and r["engine"] == "diffrax"
+    for V, daf in zip(f["speeds"], f["daf"][:, 0]):
+        t = np.linspace(0, L / V, 40001)
+        exact = np.max(fryba_midspan(t, V, beam, 60)) / (P * L**3 / (48 * EI))
+        assert daf == pytest.approx(exact, rel=2e-3)
+    np.testing.assert_allclose(f["daf"], r["daf"], rtol=0, atol=1e-5)
+
+
 def test_daf_tends_to_one_as_speed_vanishes():
     beam = mj.single_span(L, E, I, M, 0.0, 8)
     f1 = float(beam.frequencies()[0]) / (2 * np.pi)

@@ -150,7 +150,7 @@ def _crossing_nodes(unit, dx):
 
 
 def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: float | None = None,
-              uniform: bool | None = None) -> StepPlan:
+              uniform: bool | None = None, tail_dx: float | None = None) -> StepPlan:
     """The fixed steps of one crossing.
 
     Every contact entry (``x = d_i``) and exit (``x = L_total + d_i``) is a step
@@ -176,6 +176,9 @@ def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: f
         uniform: ``True`` to require a uniform plan (an error if the geometry has
             no common step), ``False`` to never use one, ``None`` (default) for a
             uniform plan where the geometry allows.
+        tail_dx: the tail's largest step in position at ``max_speed`` (m; default
+            ``dx``), for a plan that is not uniform: the tail, free vibration with no
+            contact on the beam, can take longer steps than the crossing.
 
     Returns:
         A :class:`StepPlan`.
@@ -202,7 +205,8 @@ def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: f
         if h_u is not None:
             n_tail = max(1, int(round(float(max_speed) * float(tail_s) / h_u)))
         else:
-            n_tail = max(1, int(math.ceil(float(max_speed) * float(tail_s) / dx * (1 - 1e-12))))
+            tdx = dx if tail_dx is None else float(check_positive("engine.tail_dx", tail_dx))
+            n_tail = max(1, int(math.ceil(float(max_speed) * float(tail_s) / tdx * (1 - 1e-12))))
     else:
         n_tail = 0
     if h_u is not None:
