@@ -4,14 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import sys
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
-from ..model.vehicle import G  # noqa: E402
-from ..model.spectra import profile_psd_estimate  # noqa: E402
+from ..model.vehicle import G
+from ..model.spectra import profile_psd_estimate
+
+class _Pyplot:
+    """``matplotlib.pyplot``, imported on first use (it is 0.35 s of every command's
+    start-up otherwise), with the Agg backend unless pyplot was imported before (a
+    notebook's own backend is kept)."""
+
+    def __getattr__(self, name):
+        if "matplotlib.pyplot" not in sys.modules:
+            import matplotlib
+
+            matplotlib.use("Agg")
+        import matplotlib.pyplot
+
+        return getattr(matplotlib.pyplot, name)
+
+
+plt = _Pyplot()
 
 __all__ = ["plot_response", "plot_profile_psd", "plot_sweep", "plot_optimization_history", "plot_before_after",
            "plot_pareto", "plot_growth_rate", "plot_levitation"]

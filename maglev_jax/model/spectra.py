@@ -54,7 +54,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import scipy.signal
 
 from .._checks import check_positive, is_concrete
 
@@ -379,5 +378,7 @@ def profile_psd_estimate(x, h, nperseg: int | None = None, **welch_kwargs):
     n = h.shape[-1]
     if nperseg is None:
         nperseg = int(min(8192, 2 ** max(3, int(np.floor(np.log2(max(n // 4, 8)))))))
+    import scipy.signal  # on first use: 0.5 s of start-up otherwise
+
     freq, s_n = scipy.signal.welch(h, fs=1.0 / float(x[1] - x[0]), axis=-1, nperseg=nperseg, **welch_kwargs)
     return 2 * np.pi * freq[1:], s_n.mean(axis=0)[1:] / (2 * np.pi)

@@ -10,12 +10,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from ..model.spectra import profile_psd_estimate  # noqa: E402
+from ..io.plots import plt
+from ..model.spectra import profile_psd_estimate
 
 __all__ = ["plot_time_histories", "plot_profile", "profile_psd_estimate", "plot_profile_welch", "plot_accel_psd"]
 # profile_psd_estimate (model/spectra.py) is re-exported for the notebooks

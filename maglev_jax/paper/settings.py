@@ -100,7 +100,7 @@ realizations at 150 m/s only, 4 profiles behind Fig. 15, and the optimisation by
 exact gradients only (the full run adds the paper's pattern search on the same
 objective); the same 10 modes, solver and 8 rough profiles in the objective."""
 
-SWEEP_CHUNK = 8  # speeds per vmapped call, the default of ``maglev-jax sweep --chunk-size``
+SWEEP_CHUNK = 8  # speeds per vmapped call on the adaptive solver, as ``maglev-jax sweep --engine diffrax``
 
 
 def check_settings(settings: ReproduceSettings) -> None:

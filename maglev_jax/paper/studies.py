@@ -28,7 +28,8 @@ from ..model.profiles import realization_key, realization_keys
 from ..model.vehicle import G
 from ..solvers.options import SolverError
 from ..studies.montecarlo import run_study
-from ..studies.sweep import speed_sweep, sweep_table
+from ..studies.engines import pick_engine
+from ..studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweep, sweep_table
 from .common import Context, as_np
 from .figures import plot_profile, plot_profile_welch, plot_time_histories, profile_psd_estimate
 from .settings import SWEEP_CHUNK
@@ -168,8 +169,9 @@ def sweep_study(ctx: Context):
     for n in (1, 2):
         c = ctx.runner.cfg(guideway__n_spans=n)
         g, v = c.build()
+        engine = pick_engine(v, None, SWEEP_ENGINES, "diffrax")  # as the command: fast for the paper's car
         r = speed_sweep(g, v, list(s.sweep_speeds), tail_s=c.tail_s, solver=c.solver(max(s.sweep_speeds)),
-                        chunk_size=SWEEP_CHUNK)
+                        chunk_size=None if engine == "fast" else SWEEP_CHUNK, engine=engine)
         if not r["success"].all():
             raise SolverError(f"the sweep did not finish at some speeds ({n} spans); raise simulation.max_steps")
         results[n], names[n] = r, probe_names(r["probes"].size, True)
