@@ -34,6 +34,7 @@ from .solvers.adaptive import ensure_success, simulate
 from .solvers.resolution import ResolutionWarning, check_resolution
 from .solvers.stability import check_position, default_position
 from .studies.montecarlo import run_study
+from .studies.distributed import check_processes, initialize, is_leader, process_count, run_on_leader
 from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
 from .studies.engines import pick_engine
 from .studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweep, sweep_table
@@ -84,6 +85,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fast: fixed Gauss-Legendre (gl6) steps with shared step maps (default for "
                         "levitation.type = 'linear'); fixed-step: RK4 steps of the full equations, any "
                         "levitation law (default for 'ems'); diffrax: adaptive steps per run")
+    p.add_argument("--coordinator", metavar="HOST:PORT",
+                   help="run over several processes or hosts (jax.distributed): process 0's host and a free port, "
+                        "the same for every process; with --num-processes and --process-id")
+    p.add_argument("--num-processes", type=int, metavar="N", help="processes of a run over several processes (>= 1)")
+    p.add_argument("--process-id", type=int, metavar="I",
+                   help="this process's index, 0 to N-1; process 0 alone reads and writes --out")
     p.set_defaults(func=cmd_montecarlo)
 
     p = sub.add_parser("sweep", help="speed sweep: max/static deflection and DAF per midspan")
@@ -221,9 +228,21 @@ def _parse_speeds(text, default):
 def cmd_montecarlo(args) -> int:
     import numpy as np
 
-    cfg = _load(args, roughness__seed=args.seed)
+    try:  # before any JAX computation: joining a run over several processes must come first
+        procs = check_processes(args.coordinator, args.num_processes, args.process_id, flags=True)
+    except ValueError as e:
+        raise InputError(str(e)) from None
     if args.realizations < 1:
         raise InputError(f"--realizations must be an integer >= 1, got {args.realizations}")
+    if args.resume and not args.out:
+        raise InputError("--resume needs --out DIR (the directory of the interrupted study)")
+    if procs is not None:
+        try:
+            initialize(*procs, flags=True)
+        except RuntimeError as e:
+            raise InputError(f"--coordinator {procs[0]}: could not join the run as process {procs[2]} of {procs[1]} "
+                             f"({str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__})") from None
+    cfg = _load(args, roughness__seed=args.seed)
     if args.engine is None:
         args.engine = "fixed-step" if cfg.is_ems else "fast"
     elif args.engine == "fast" and cfg.is_ems:
@@ -233,15 +252,16 @@ def cmd_montecarlo(args) -> int:
         args.chunk_size = 16 if args.engine == "diffrax" else 256
     if args.chunk_size < 1:
         raise InputError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
-    if args.resume and not args.out:
-        raise InputError("--resume needs --out DIR (the directory of the interrupted study)")
     speeds = _parse_speeds(args.speeds, cfg.speed)
     try:
         for v in speeds:
             cfg.with_overrides(simulation__speed=v)
     except (ValueError, TypeError) as e:
         raise InputError(str(e)) from None
-    _prepare_out(args)
+    try:  # process 0 alone creates --out; its error stops every process
+        run_on_leader(lambda: prepare_out_dir(args.out) if args.out else None)
+    except ValueError as e:
+        raise InputError(str(e)) from None
     guideway, vehicle = cfg.build()
     gen = cfg.profile_generator(max(speeds))
     seed = cfg.data["roughness"]["seed"]
@@ -261,13 +281,13 @@ def cmd_montecarlo(args) -> int:
     for entry in res.stats:
         entry["max_deflection_m"] = dict(zip(names, entry["max_deflection_m"].values()))
     meta = _metadata(cfg, "montecarlo", seed, speeds_m_s=speeds, n_realizations=args.realizations,
-                     chunk_size=args.chunk_size, engine=args.engine)
+                     chunk_size=args.chunk_size, engine=args.engine, processes=process_count())
     out = {"speeds_m_s": speeds, "n_realizations": args.realizations, "seed": seed, "engine": args.engine,
            "roughness": {k: v for k, v in cfg.data["roughness"].items() if v is not None},
            "wall_s": res.wall_s, "n_computed_chunks": res.n_computed_chunks, "per_speed": res.stats,
            "n_failed": int(sum(e["n_failed"] for e in res.stats)),
            "maglev_jax_version": __version__, "jax_version": jax_version(), "metadata": meta}
-    if args.out:
+    if args.out and is_leader():  # every process has every run; process 0 alone writes
         atomic_write_json(Path(args.out, "results.json"), out)
         atomic_savez(Path(args.out, "runs.npz"), metadata=meta, speeds=np.asarray(speeds), **res.runs)
     for e in res.stats:

@@ -14,9 +14,12 @@ understates the scatter.
 Runs are grouped in chunks of one speed; each finished chunk is written
 to disk at once (write-then-rename), so an interrupted study (Ctrl-C, SIGKILL)
 resumes without recomputing them and ends with the results of an uninterrupted
-run. A chunk is split over all local devices (``jax.shard_map``); with several
-hosts, start every process with ``jax.distributed.initialize()`` first: the
-devices of all hosts then form the mesh.
+run. A chunk is split over all devices (``jax.shard_map``); with several
+processes or hosts, start every process with
+:func:`maglev_jax.studies.distributed.initialize` first: the devices of all
+processes then form the mesh, every process gets every chunk's metrics and ends
+with the same results, and process 0 alone reads and writes ``out_dir``
+(:mod:`maglev_jax.studies.distributed`).
 
 Three engines integrate the runs (``engine=None``, the default, picks ``"fast"`` for a
 linear vehicle and ``"fixed-step"`` for a nonlinear one, e.g. the electromagnet of
@@ -67,6 +70,7 @@ from ..model.irregularity import periodic_profile
 from ..model.profiles import ProfileGenerator, realization_keys
 from .speeds import check_speeds
 from .store import ChunkStore, pad_to
+from .distributed import broadcast_arrays, check_same, is_leader, run_on_leader, to_host
 from ..outputs.metrics import ride_metrics, select_metrics
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.levitation import NonlinearVehicleError
@@ -87,6 +91,7 @@ METRICS = ("max_deflection_m", "car_body_accel_rms_m_s2", "car_body_accel_peak_g
 LEVITATION_STATS = ("air_gap_min_m", "current_peak_a")
 """The magnet's per-run values whose statistics a study reports (runs without contact)."""
 FORMAT_VERSION = 1
+_DIFFER = "parameters, speeds, realizations, seed or chunk size differ"
 
 
 def run_metrics(guideway, vehicle, speed, key, generator: ProfileGenerator, *, tail_s=0.5,
@@ -332,7 +337,9 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
         progress: show a progress bar on stderr.
         max_chunks: stop after computing this many chunks (the rest stays for a
             later ``resume``).
-        n_devices: devices to split each chunk over (default: all local devices).
+        n_devices: devices to split each chunk over (default: all devices, those of
+            every process after :func:`~maglev_jax.studies.distributed.initialize`;
+            with several processes it must be all of them).
         histories: keep each run's ``t``, ``deflection`` and ``car_body_accel``
             histories too (in the chunk files and ``runs``); with the fast engine,
             at its step nodes and for one speed only.
@@ -352,6 +359,9 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     if not isinstance(generator, ProfileGenerator):
         raise TypeError(f"generator must be a ProfileGenerator, got {type(generator).__name__}")
     n_dev = len(jax.devices()) if n_devices is None else check_int("n_devices", n_devices, 1, len(jax.devices()))
+    if jax.process_count() > 1 and n_dev != len(jax.devices()):
+        raise ValueError(f"n_devices must be {len(jax.devices())} (every device of the {jax.process_count()} "
+                         f"processes) in a study over several processes, got {n_dev}")
     engine = pick_engine(vehicle, engine)
     if dx is not None:
         check_positive("dx", dx)
@@ -365,9 +375,8 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
              "histories": bool(histories), "engine": engine, **({"dx_m": float(dx)} if dx is not None else {}),
              **({"method": method} if engine == "fast" else {}),
              **(identity or {})}
-    store = ChunkStore(out_dir, ident, meta_file="study.json", resume=resume, what="study",
-                       differ="parameters, speeds, realizations, seed or chunk size differ",
-                       header=_study_header(seed) if out_dir is not None else None)
+    check_same(ident, _DIFFER)
+    store = _open_store(out_dir, ident, resume, seed)
     if engine == "diffrax":
         fn = lambda V, k: run_metrics(guideway, vehicle, V, k, generator, tail_s=tail_s, probes=probes,  # noqa: E731
                                       solver=solver, histories=histories)
@@ -384,7 +393,8 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
     chunks = [(s, r0) for s in range(speeds.size) for r0 in range(0, n_realizations, chunk_size)]
     t0 = time.perf_counter()
     results, n_done = _run_chunks(store, chunks, runner, seed, n_realizations, chunk_size, max_chunks,
-                                  progress, f"Monte Carlo ({n_realizations} realizations x {speeds.size} speeds)")
+                                  progress and is_leader(),
+                                  f"Monte Carlo ({n_realizations} realizations x {speeds.size} speeds)")
     wall = time.perf_counter() - t0
     runs = _gather(results, chunks, speeds.size) if len(results) == len(chunks) else None
     stats = None
@@ -420,6 +430,32 @@ def _study_header(seed) -> dict:
             "diffrax_version": meta["diffrax_version"], "created": meta["created"], "metadata": meta}
 
 
+def _open_store(out_dir, ident, resume, seed) -> ChunkStore:
+    """The study's chunk store; with several processes only process 0's keeps files
+    (the others keep nothing), and its error (unusable ``out_dir``, another study
+    there) is raised on every process."""
+    store = run_on_leader(lambda: ChunkStore(out_dir, ident, meta_file="study.json", resume=resume, what="study",
+                                             differ=_DIFFER,
+                                             header=_study_header(seed) if out_dir is not None else None))
+    return store if store is not None else ChunkStore(None, ident, meta_file="study.json", what="study")
+
+
+def _load_finished(store: ChunkStore, chunks) -> dict:
+    """The finished chunks found by process 0, ``(s, r0) -> arrays``, on every process."""
+    found = {}
+    if is_leader():
+        for s, r0 in chunks:
+            res = store.load(_chunk_name(s, r0))
+            if res is not None:
+                found.update({f"{_chunk_name(s, r0)}/{k}": v for k, v in res.items()})
+    by_name = {_chunk_name(s, r0): (s, r0) for s, r0 in chunks}
+    results: dict[tuple[int, int], dict] = {}
+    for name_key, v in broadcast_arrays(found).items():
+        name, k = name_key.split("/", 1)
+        results.setdefault(by_name[name], {})[k] = v
+    return results
+
+
 def _chunk_name(s: int, r0: int) -> str:
     return f"chunk_s{s:03d}_r{r0:07d}"
 
@@ -431,14 +467,8 @@ def _run_chunks(store: ChunkStore, chunks, runner, seed, n_realizations, chunk_s
     Returns:
         ``(results, n_done)``: chunk ``(s, r0)`` → arrays, and the chunks computed here.
     """
-    results: dict[tuple[int, int], dict] = {}
-    todo = []
-    for s, r0 in chunks:
-        res = store.load(_chunk_name(s, r0))
-        if res is None:
-            todo.append((s, r0))
-        else:
-            results[(s, r0)] = res
+    results = _load_finished(store, chunks)
+    todo = [c for c in chunks if c not in results]
     runners: dict[int, object] = {}
     n_done = 0
     bar = tqdm(total=len(chunks), initial=len(chunks) - len(todo), unit="chunk", disable=not progress, desc=desc,
@@ -450,9 +480,9 @@ def _run_chunks(store: ChunkStore, chunks, runner, seed, n_realizations, chunk_s
             idx = np.arange(r0, min(r0 + chunk_size, n_realizations))
             if s not in runners:
                 runners[s] = runner(s)
-            res = jax.device_get(runners[s](realization_keys(seed, pad_to(idx, chunk_size))))
+            res = to_host(runners[s](realization_keys(seed, pad_to(idx, chunk_size))))  # every process: all runs
             res = {k: np.asarray(v)[: idx.size] for k, v in res.items()}
-            store.save(_chunk_name(s, r0), res)
+            store.save(_chunk_name(s, r0), res)  # process 0 only: the others' stores keep nothing
             results[(s, r0)] = res
             n_done += 1
             bar.update(1)

@@ -101,7 +101,8 @@ def test_cli_sweep_writes_null_for_failed_speeds_and_exits_1(tmp_path, capsys):
     p.write_text('[vehicle]\ntype = "moving-force"\nloads = [1e5]\noffsets = [0.0]\n[guideway]\nn_modes = 2\n'
                  "[simulation]\ntail_s = 0.1\nn_save = 1501\nrtol = 1e-6\natol = 1e-10\nmax_steps = 150\n")
     out = tmp_path / "sw"
-    rc = main(["sweep", "--params", str(p), "--spans", "1", "--speeds", "1,200", "--json", "--out", str(out)])
+    rc = main(["sweep", "--params", str(p), "--spans", "1", "--speeds", "1,200", "--json", "--out", str(out),
+               "--engine", "diffrax"])  # the adaptive solver's step limit
     cap = capsys.readouterr()
     assert rc == 1
     lines = cap.err.strip().splitlines()
