@@ -76,7 +76,7 @@ from ..solvers.adaptive import SolverConfig, simulate
 from ..model.levitation import NonlinearVehicleError
 from ..model.vehicle import assemble
 from ..outputs.levitation import levitation_metrics
-from ..solvers.fast import build_maps, default_dx, run_batch, run_smooth, step_plan
+from ..solvers.fast import build_maps, default_dx, lapack_threads, run_batch, run_smooth, step_plan
 from ..solvers.fast.nonlinear import fixed_step_plan, run_fixed_step
 from ..model.spectra import FilterPSD
 from ..solvers.resolution import check_resolution
@@ -150,12 +150,16 @@ def _batched(fn, n_dev):
 
 
 def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, tail_s=0.5, probes=None,
-                      dx: float | None = None, n_dev: int = 1, histories: bool = False, method: str = "gl6"):
+                      dx: float | None = None, n_dev: int = 1, histories: bool = False, method: str = "gl6",
+                      map_budget: float | None = None):
     """The fast engine's chunk function at one speed: ``keys -> metrics``.
 
     Builds the step plan and maps once (:mod:`maglev_jax.solvers.fast`) and returns a
     jitted function of a batch of keys (split over ``n_dev`` devices, the maps
-    replicated), with the metrics of :func:`run_metrics`.
+    replicated), with the metrics of :func:`run_metrics`. Maps that do not fit
+    ``map_budget`` (long trains) are built block by block inside every call instead
+    (:mod:`maglev_jax.solvers.fast.blocks`); the builds run with one OpenBLAS thread
+    (:func:`~maglev_jax.solvers.fast.lapack_threads`).
 
     Arguments:
         guideway, vehicle, speed, tail_s, probes: the run (concrete).
@@ -169,20 +173,24 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
             mode shape).
         method: the engine's integration method, ``"gl6"`` (default, A-stable)
             or ``"rk6"``/``"rk4"`` (explicit; the highest mode limits the step).
+        map_budget: the step maps' memory budget in bytes (default
+            :data:`~maglev_jax.solvers.fast.MAP_BUDGET_BYTES`).
 
     Returns:
         ``(run, info)``: the function and a dict with ``dx``, ``n_steps``,
-        ``tail_s`` (the tail actually integrated) and ``profile`` (its kind and
+        ``tail_s`` (the tail actually integrated), ``profile`` (its kind and
         amplitude rule, e.g. ``"periodic spectral, gaussian amplitudes, period
-        204.5 m, FFT 4096"`` for the paper case at 150 m/s).
+        204.5 m, FFT 4096"`` for the paper case at 150 m/s) and ``maps``
+        (``"whole"`` or ``"n blocks of k steps"``).
     """
     V = float(speed)
     if dx is None:
         lam = None if generator.psd is None else generator.psd.wavelength_min
         dx = default_dx(guideway, V, theta=0.35, method=method, wavelength_min=lam)
     plan = step_plan(guideway, vehicle, dx, tail_s=tail_s, max_speed=V if tail_s > 0 else None)
-    maps = jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes, plan=plan,
-                                      method=method))()
+    with lapack_threads(1):
+        maps = jax.block_until_ready(jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes,
+                                                                plan=plan, method=method, budget=map_budget))())
     kind, profile_of = _profile_source(generator, plan)
 
     def run(maps, keys):
@@ -205,8 +213,17 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
         fn = jax.jit(jax.shard_map(run, mesh=mesh, in_specs=(jax.sharding.PartitionSpec(), spec), out_specs=spec,
                                    check_vma=False))
     info = {"dx_m": float(plan.uniform_h or dx), "n_steps": int(plan.n_steps),
-            "tail_s": float(plan.tail_duration(V, tail_s)), "profile": kind}
-    return (lambda keys: fn(maps, keys)), info
+            "tail_s": float(plan.tail_duration(V, tail_s)), "profile": kind,
+            "maps": (f"{maps.blocks[2].shape[0]} blocks of {maps.blocks[2].shape[1]} steps" if maps.blocked
+                     else "whole")}
+    if not maps.blocked:
+        return (lambda keys: fn(maps, keys)), info
+
+    def run_blocks(keys):  # the maps are built inside every call
+        with lapack_threads(1):
+            return jax.block_until_ready(fn(maps, keys))
+
+    return run_blocks, info
 
 
 def _profile_source(generator, plan):

@@ -40,7 +40,7 @@ from ..model.coupling import CoupledSystem
 from ..outputs.metrics import ride_index, rms
 from ..model.profiles import ProfileGenerator, realization_key, realization_keys
 from ..solvers.adaptive import SolverConfig, simulate
-from ..solvers.fast import build_maps, run_fast, run_maps, step_plan
+from ..solvers.fast import build_maps, lapack_threads, run_fast, run_maps, step_plan
 from ..model.irregularity import PeriodicProfile, periodic_profile
 from ..model.presets import paper_car, paper_suspension
 from ..studies.montecarlo import fast_chunk_runner
@@ -158,12 +158,14 @@ def run_benchmark(quick: bool = False, log=print) -> dict:
     out["scaling"] = _scaling(quick, log)
 
     # --- the fast engine (maglev_jax.solvers.fast) --------------------------------------------
-    fast = _fast_section(quick, log, baseline_s)
+    with lapack_threads(1):  # the maps' small LAPACK solves: OpenBLAS threads only wait (solvers/fast/threads.py)
+        fast = _fast_section(quick, log, baseline_s)
     out["fast"] = fast
     out["diffrax_batched_s_per_sim"] = out["batched_s_per_sim"]
     best_f = min(fast["batched"], key=lambda e: e["s_per_sim"])
     out["batched_s_per_sim"] = best_f["s_per_sim"]
     out["speedup_vs_baseline"] = baseline_s / best_f["s_per_sim"]
+    out["study_1000_speedup_vs_baseline"] = fast["study_1000"]["speedup_vs_baseline"]
     out["grad_over_forward"] = fast["gradients"]["reverse_over_forward"]
     out["compile_s"] = max(fast["compile_s"].values())
     out["rel_error"]["fast_batched_f64"] = best_f["rel_error_peak"]
@@ -360,6 +362,33 @@ def _fast_f32_entry(quick, coef_path):
     return rows
 
 
+def _fast_study(g, car, V, tail, gen, plan, baseline_s, n_runs=1000, chunk=250, repeats=3):
+    """A 1000-run study at one speed as ``run_study`` runs it once compiled: the maps
+    built, the runs in chunks of ``chunk`` (best of ``repeats``), against the baseline.
+
+    Returns:
+        Dict: ``s`` (maps and runs), ``maps_s``, ``n_chunks``, ``chunk``,
+        ``speedup_vs_baseline`` (``n_runs · baseline_s / s``).
+    """
+    run, _ = fast_chunk_runner(g, car, V, gen, tail_s=tail)
+    build = jax.jit(lambda V: build_maps(g, car, V, tail_s=tail, plan=plan))
+    keys = realization_keys(0, n_runs)
+    chunks = [keys[i:i + chunk] for i in range(0, n_runs, chunk)]
+    jax.block_until_ready(build(V))
+    for k in {c.shape[0]: c for c in chunks}.values():  # compile every chunk size
+        jax.block_until_ready(run(k))
+    best, maps_best = np.inf, np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        jax.block_until_ready(build(V))
+        t_maps = time.perf_counter() - t
+        for k in chunks:
+            jax.block_until_ready(run(k))
+        best, maps_best = min(best, time.perf_counter() - t), min(maps_best, t_maps)
+    return {"s": best, "maps_s": maps_best, "n_chunks": len(chunks), "chunk": chunk, "n_runs": n_runs,
+            "speedup_vs_baseline": n_runs * baseline_s / best}
+
+
 def _fast_section(quick, log, baseline_s):
     log("fast engine (fixed Gauss-Legendre gl6 steps in position, shared step maps, metrics in the scan) ...")
     cfg, g, car, gen, runner = _fast_setup()
@@ -410,6 +439,9 @@ def _fast_section(quick, log, baseline_s):
     log(f"  fast step maps: {maps_s:.2f} s with compilation, {res['maps_build_s']:.3f} s compiled; a 1000-run study "
         f"{res['study_1000_s_estimate']:.2f} s ({res['study_1000_compiled_s_estimate']:.2f} s compiled) = "
         f"{1000 * baseline_s / res['study_1000_compiled_s_estimate']:.0f}x the baseline per run, maps included")
+    st = res["study_1000"] = _fast_study(g, car, V, tail, gen, plan_mc, baseline_s)
+    log(f"  fast 1000-run study, measured (maps built and {st['n_chunks']} chunks of {st['chunk']} runs, compiled): "
+        f"{st['s']:.3f} s (maps {st['maps_s']:.3f} s) = {st['speedup_vs_baseline']:.0f}x the baseline per run")
 
     # float32, in a child process (the 64-bit switch is global)
     import tempfile
@@ -533,6 +565,10 @@ def print_table(res: dict, log=print):
             f"({si['s_per_sim_maps_prebuilt'] * 1e3:.2f} ms with maps prebuilt), {si['n_steps']} steps, "
             f"peak err {si['rel_error_peak']:.1e}; step maps for the study {fa['maps_s']:.2f} s "
             f"({fa.get('maps_build_s', float('nan')):.3f} s compiled)")
+        if "study_1000" in fa:
+            st = fa["study_1000"]
+            log(f"1000-run study (maps built, {st['n_chunks']} chunks of {st['chunk']}, compiled): {st['s']:.3f} s "
+                f"= {st['speedup_vs_baseline']:.0f}x the baseline per run, maps included")
         log("| fast batched rough | ms/sim | speed-up vs baseline | first call s | peak rel. err | ride rel. err |")
         log("|---|---|---|---|---|---|")
         for e in fa["batched"]:

@@ -33,7 +33,9 @@ the physical parameters, *not* on the irregularity. The step sequence in ``x`` i
 fixed by the geometry (every step ends exactly where a contact enters or leaves
 the beam, so no step straddles a jump of ``φ'``), ``P_k, Q_k, c_k`` are built once
 per speed and parameter set — vectorised over the steps — and shared by every
-roughness realization; the run itself is a ``lax.scan`` of (2). Under
+roughness realization; the run itself is a ``lax.scan`` of (2). Where the maps of
+the whole crossing would exceed a memory budget (long trains), they are built
+block by block inside the run instead (:mod:`.blocks`). Under
 ``jax.vmap`` over realizations the state becomes a ``(batch, n)`` matrix and each
 step one small matrix product with the batch as the long dimension.
 
@@ -51,16 +53,24 @@ Modules:
 * :mod:`.plan`: the step plan (:class:`StepPlan`, :func:`step_plan`,
   :func:`default_dx`) and the window geometry;
 * :mod:`.tableaus`: the Runge–Kutta tableaus and one step as an affine map;
-* :mod:`.maps`: the step maps of one speed and parameter set (:func:`build_maps`);
-* :mod:`.run`: the profile inputs, the scan and the runs (:func:`run_fast`,
-  :func:`run_maps`, :func:`run_batch`, :func:`run_smooth`).
+* :mod:`.maps`: the step maps of one speed and parameter set (:func:`build_maps`),
+  whole or in blocks;
+* :mod:`.blocks`: the memory rule: whole maps or maps in blocks, and the block length;
+* :mod:`.inputs`: the profile inputs at the nodes (by FFT for a periodic profile);
+* :mod:`.scan`: the scan of (2) and the accumulated metrics;
+* :mod:`.run`: the runs (:func:`run_fast`, :func:`run_maps`, :func:`run_batch`,
+  :func:`run_smooth`);
+* :mod:`.threads`: the LAPACK threads of the map build (:func:`lapack_threads`).
 """
 
-from .maps import MAX_MAP_BYTES, StepMaps, build_maps
+from .blocks import MAP_BUDGET_BYTES, MAX_MAP_BYTES, block_plan
+from .maps import MapBuilder, StepMaps, build_maps
 from .plan import A_STABLE_STEPS_PER_WAVELENGTH, StepPlan, default_dx, linear_vehicle, step_plan
 from .run import FAST_METRICS, _hermite_max, run_batch, run_fast, run_maps, run_smooth
 from .tableaus import GL6, RK4, RK6, STABLE_THETA, TABLEAUS, Tableau, _rk_map
+from .threads import lapack_threads
 
-__all__ = ["StepPlan", "StepMaps", "Tableau", "step_plan", "default_dx", "linear_vehicle", "build_maps", "run_maps",
-           "run_batch", "run_smooth", "run_fast", "RK4", "RK6", "GL6", "TABLEAUS", "STABLE_THETA", "FAST_METRICS",
-           "MAX_MAP_BYTES", "A_STABLE_STEPS_PER_WAVELENGTH", "_rk_map", "_hermite_max"]
+__all__ = ["StepPlan", "StepMaps", "MapBuilder", "Tableau", "step_plan", "default_dx", "linear_vehicle", "build_maps",
+           "run_maps", "run_batch", "run_smooth", "run_fast", "RK4", "RK6", "GL6", "TABLEAUS", "STABLE_THETA",
+           "FAST_METRICS", "MAX_MAP_BYTES", "MAP_BUDGET_BYTES", "block_plan", "lapack_threads",
+           "A_STABLE_STEPS_PER_WAVELENGTH", "_rk_map", "_hermite_max"]

@@ -9,7 +9,7 @@ field :meth:`~maglev_jax.model.coupling.CoupledSystem.vector_field_at` instead, 
 the same step plan in position (:func:`~.plan.step_plan`: every step ends where a
 contact enters or leaves the beam, so none straddles a jump of ``φ'``), with the
 profile sampled at the step nodes exactly as the linear engine samples it (by FFT
-for a periodic profile on a uniform plan, :func:`~.run._profile_inputs`). Under
+for a periodic profile on a uniform plan, :func:`~.inputs.profile_inputs`). Under
 ``jax.vmap`` over realizations the mode shapes at the nodes stay shared and each
 stage is one batched evaluation.
 
@@ -36,7 +36,7 @@ from ...model.vehicle import assemble
 from ...outputs.response import Response, response_from_states
 from ..resolution import beam_frequency_max
 from .plan import StepPlan, default_dx, step_plan
-from .run import _profile_inputs
+from .inputs import profile_inputs
 from .tableaus import RK4, STABLE_THETA
 
 __all__ = ["NodeLayout", "fixed_step_plan", "node_layout", "run_fixed_step"]
@@ -126,7 +126,7 @@ def run_fixed_step(guideway, vehicle, speed, irregularity=None, *, plan: StepPla
     probes = guideway.midspans() if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
     lay = node_layout(plan, sys.speed, tail_s)
     nc = sys.vehicle.n_contacts
-    R = _profile_inputs(lay, Smooth() if irregularity is None else irregularity)  # (K', nc, 3, 2)
+    R = profile_inputs(lay, Smooth() if irregularity is None else irregularity)  # (K', nc, 3, 2)
     on = jnp.asarray(np.concatenate([plan.on, np.zeros((plan.n_tail, nc), bool)]))
     d = sys.vehicle.offsets
 

@@ -1,9 +1,9 @@
-r"""One crossing, or a batch of them, with prebuilt step maps: the profile inputs,
-the scan of eq. (2) and the metrics accumulated in it.
+r"""One crossing, or a batch of them, with step maps: the profile inputs, the scan
+of eq. (2) and the metrics accumulated in it.
 
 The run is a ``lax.scan`` of ``[z_{k+1}; o_{k+1}; f_k] = M_k [z_k; r_k] + m_k``
-(:mod:`.maps`), with the batch as the last (contiguous) dimension. Instead of
-histories it accumulates
+(:mod:`.maps`, :mod:`.scan`), with the batch as the last (contiguous) dimension.
+Instead of histories it accumulates
 
 * the maximum deflection at each probe, refined inside every step by the cubic
   Hermite interpolant of ``w = φ(x_p) q`` and ``ẇ = φ(x_p) q̇`` (error ``O(Δt⁴)``);
@@ -16,250 +16,35 @@ histories it accumulates
 and finishes them with the formulas the adaptive solver's metrics use
 (:func:`~maglev_jax.outputs.metrics.channel_metrics`): the same names, units and
 equations (the RMS values, the ride index of eq. (30), the DAF of eq. (31)).
+
+Memory: whole maps are built once and shared by every batch; maps in blocks
+(:mod:`.blocks`) are built inside each run, block by block. A batch whose profile
+inputs exceed :data:`~.blocks.INPUT_BUDGET_BYTES` runs in parts, one after the
+other (:func:`run_batch`).
 """
 
 from __future__ import annotations
+
+import math
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from ...model.guideway import AbstractGuideway
-from ...model.irregularity import PeriodicProfile, Smooth
+from ...model.irregularity import Smooth
 from ...outputs.metrics import METRICS, channel_metrics, dynamic_amplification, rms_from_integral
-from ...outputs.response import car_end_accel
+from .blocks import batch_split
+from .inputs import fft_ready, profile_inputs, profile_inputs_batch
 from .maps import StepMaps, build_maps
 from .plan import StepPlan
+from .scan import _hermite_max, integrate_steps  # noqa: F401  (_hermite_max: re-exported)
 
 __all__ = ["run_maps", "run_batch", "run_smooth", "run_fast", "FAST_METRICS"]
 
 FAST_METRICS = tuple(METRICS)
 """The metrics a run returns for a vehicle with a body (the names of
 :data:`~maglev_jax.outputs.metrics.METRICS`); without a body, the deflection ones."""
-
-
-def _fft_ready(maps, irregularity):
-    """Whether the profile can be sampled at every node by FFT.
-
-    Arguments:
-        maps: the step maps.
-        irregularity: the profile.
-
-    Returns:
-        ``True`` for a uniform plan and a :class:`PeriodicProfile` whose period is
-        a whole number of steps covering every node and whose harmonics the FFT
-        grid resolves.
-    """
-    if maps.grid is None or not isinstance(irregularity, PeriodicProfile):
-        return False
-    h, _, k_off = maps.grid
-    n_fft = irregularity.period / h
-    if abs(n_fft - round(n_fft)) > 1e-9 * n_fft:
-        return False
-    need = maps.dts.shape[0] + max(k_off) + 1
-    m_hi = irregularity.m0 + irregularity.coef_re.shape[-1] - 1
-    return round(n_fft) >= need and 2 * m_hi < round(n_fft)
-
-
-def _profile_on_plan(maps, profile: PeriodicProfile):
-    """The profile at every node of a uniform plan, by one inverse FFT per distinct
-    node fraction (contact ``i`` at node ``x`` reads ``h(x − d_i)``, ``d_i`` a whole
-    number of steps).
-
-    Arguments:
-        maps: the step maps (uniform plan).
-        profile: a :class:`PeriodicProfile` (:func:`_fft_ready`).
-
-    Returns:
-        ``(h, h')`` at every node of every step and contact, ``(K', n_c, n_nodes, 2)``.
-    """
-    h, fr, k_off = maps.grid
-    Kp = maps.dts.shape[0]
-    k_max = max(k_off)
-    n_fft = int(round(profile.period / h))
-    need = Kp + k_max + 1
-    grids = [jnp.stack(profile.on_grid((f - k_max) * h, n_fft, need), -1) for f in fr[:-1]]  # (need, 2) each
-    per_contact = []
-    for kc in k_off:  # node fraction 1 is the next step's 0
-        j0 = k_max - kc
-        nodes = [g[j0:j0 + Kp] for g in grids] + [grids[0][j0 + 1:j0 + 1 + Kp]]
-        per_contact.append(jnp.stack(nodes, 1))  # (K', nn, 2)
-    return jnp.stack(per_contact, 1)
-
-
-def _profile_inputs(maps, irregularity):
-    """Profile inputs of one run, ``h(x − d_i)`` and ``h'(x − d_i)`` at every node.
-
-    Arguments:
-        maps: the step maps.
-        irregularity: the profile (smooth: zeros; FFT-ready: :func:`_profile_on_plan`).
-
-    Returns:
-        ``(K', n_c, n_nodes, 2)`` (contact, node, ``h``/``h'``).
-    """
-    nn = maps.xnodes.shape[-1]
-    nc = maps.sizes[-1]
-    if isinstance(irregularity, Smooth):
-        return jnp.zeros((maps.dts.shape[0], nc, nn, 2))
-    if _fft_ready(maps, irregularity):
-        return _profile_on_plan(maps, irregularity)
-    hh, dh = irregularity(maps.xnodes[..., None] - maps.offsets)  # (K', nn, nc)
-    return jnp.moveaxis(jnp.stack([hh, dh], -1), 2, 1)  # (K', nc, nn, 2), contact-major
-
-
-def _profile_inputs_batch(maps, profiles):
-    """Profile inputs of a batch of runs, batch last.
-
-    For :class:`PeriodicProfile` realizations on a uniform plan, the inverse FFTs
-    of the whole batch are laid out once, ``(need, n_nodes − 1, 2, B)`` with the
-    batch contiguous, and each step slices its inputs out of it inside the scan
-    (no per-step array of every input is built); otherwise each realization is
-    evaluated at the nodes and transposed to ``(K', n_nodes·2n_c, B)``.
-
-    Arguments:
-        maps: the step maps.
-        profiles: the batch of profiles (leading batch axis on every leaf).
-
-    Returns:
-        ``("grid", G)`` or ``("nodes", R)``.
-    """
-    Kp = maps.dts.shape[0]
-    one = jax.tree_util.tree_map(lambda a: a[0], profiles)
-    if not _fft_ready(maps, one):
-        R = jax.vmap(lambda p: _profile_inputs(maps, p))(profiles)  # (B, K', nc, nn, 2)
-        return "nodes", jnp.moveaxis(R.reshape(R.shape[0], Kp, -1), 0, -1)
-    h, fr, k_off = maps.grid
-    k_max = max(k_off)
-    n_fft = int(round(one.period / h))
-    need = Kp + k_max + 1
-    grid = jax.vmap(lambda p: jnp.stack([jnp.stack(p.on_grid((f - k_max) * h, n_fft, need)) for f in fr[:-1]]))
-    G = jnp.moveaxis(grid(profiles), 0, -1)  # (nn−1, 2, need, B)
-    return "grid", jnp.moveaxis(G, 2, 0)  # (need, nn−1, 2, B)
-
-
-def _grid_inputs(maps, G, k):
-    """Step ``k``'s profile inputs sliced from the FFT grid.
-
-    Arguments:
-        maps: the step maps (uniform plan).
-        G: the grid of :func:`_profile_inputs_batch`, ``(need, n_nodes − 1, 2, B)``.
-        k: the step (traced).
-
-    Returns:
-        ``(n_c·n_nodes·2, B)``, contact-major.
-    """
-    _, _, k_off = maps.grid
-    k_max = max(k_off)
-    cols = []
-    for kc in k_off:
-        blk = jax.lax.dynamic_slice_in_dim(G, k + (k_max - kc), 2, axis=0)  # (2, nn−1, 2, B)
-        B = blk.shape[-1]
-        cols += [blk[0].reshape(-1, B), blk[1, 0]]  # nodes 0 … nn−2, then the next step's node 0
-    return jnp.concatenate(cols, 0)
-
-
-def _hermite_max(w0, v0, w1, v1, dt):
-    """Largest value on ``[0, dt]`` of the cubic Hermite interpolant
-    ``p(s) = (2s³ − 3s² + 1) w0 + (s³ − 2s² + s) dt v0 + (3s² − 2s³) w1 + (s³ − s²) dt v1``
-    (``s = t/dt``), from its end values and the roots of ``p'`` inside the step.
-
-    Arguments:
-        w0, v0: value and slope at the step's start (elementwise arrays).
-        w1, v1: value and slope at its end.
-        dt: the step (s).
-
-    Returns:
-        The maximum, elementwise.
-    """
-    m0, m1 = dt * v0, dt * v1
-    dw = w0 - w1
-    a = 6.0 * dw + 3.0 * (m0 + m1)
-    b = -6.0 * dw - 4.0 * m0 - 2.0 * m1
-    c = m0
-    disc = jnp.maximum(b * b - 4.0 * a * c, 0.0)
-    sq = jnp.sqrt(jnp.where(disc > 0, disc, 1.0)) * (disc > 0)
-    qq = -0.5 * (b + jnp.where(b >= 0, sq, -sq))
-    safe_a = jnp.where(jnp.abs(a) > 1e-300, a, 1.0)
-    safe_q = jnp.where(jnp.abs(qq) > 1e-300, qq, 1.0)
-    r1 = jnp.where(jnp.abs(a) > 1e-300, qq / safe_a, 0.0)
-    r2 = jnp.where(jnp.abs(qq) > 1e-300, c / safe_q, 0.0)
-    lin = jnp.where(jnp.abs(b) > 1e-300, -c / jnp.where(jnp.abs(b) > 1e-300, b, 1.0), 0.0)
-    r1 = jnp.where(jnp.abs(a) > 1e-300, r1, lin)
-
-    def p(s):
-        s = jnp.clip(s, 0.0, 1.0)
-        s2, s3 = s * s, s * s * s
-        return (2 * s3 - 3 * s2 + 1) * w0 + (s3 - 2 * s2 + s) * m0 + (3 * s2 - 2 * s3) * w1 + (s3 - s2) * m1
-
-    return jnp.maximum(jnp.maximum(w0, w1), jnp.maximum(p(r1), p(r2)))
-
-
-
-def _car_ends(maps, a, nb, npi):
-    """Car-end accelerations ``z̈ ± (L_v/2) θ̈`` (:func:`~maglev_jax.outputs.response.car_end_accel`).
-
-    Arguments:
-        maps: the step maps (body lengths).
-        a: the acceleration outputs, heave ``(n_bodies, B)`` then pitch.
-        nb, npi: numbers of heave and pitch rows (no pitch: ``θ̈ = 0``).
-
-    Returns:
-        ``(n_bodies, B, 2)``: front end, rear end.
-    """
-    body = a[:nb]
-    pitch = a[nb:nb + npi] if npi else jnp.zeros_like(body)
-    return car_end_accel(body, pitch, maps.body_length[:, None])
-
-
-def _scan(maps: StepMaps, inputs, xs_r, B, histories: bool):
-    """The scan of eq. (2) with the accumulators of the module docstring.
-
-    Arguments:
-        maps: the step maps.
-        inputs: step ``k``'s scanned profile data ``->`` its inputs ``(n_c·n_nodes·2, B)``.
-        xs_r: the scanned profile data.
-        B: batch size.
-        histories: also return the deflection and accelerations at every step end.
-
-    Returns:
-        ``(acc, first, hist)``: the accumulators (dict), the outputs at ``t = 0``
-        (deflection, accelerations) and the histories (or ``None``).
-    """
-    n_p, nb, npi, nf, ng, nc = maps.sizes
-    N = maps.M.shape[-1] - nc * maps.xnodes.shape[-1] * 2
-    n_o = 2 * n_p + nb + npi + nf + ng
-    split = np.cumsum([n_p, n_p, nb + npi, nf])
-    o0 = maps.o_start[:, None] + maps.Ho_start @ inputs(xs_r[0])
-    w_prev, v_prev, a_prev, f_prev, g_prev = jnp.split(o0, split)
-    e_prev = _car_ends(maps, a_prev, nb, npi)
-
-    def step(carry, inp):
-        z, w0, v0, a0, e0, acc = carry
-        M, m, r_k, dt = inp
-        y = M @ jnp.concatenate([z, inputs(r_k)]) + m[:, None]
-        z1, o1, fs = y[:N], y[N:N + n_o], y[N + n_o:]
-        w1, v1, a1, f1, g1 = jnp.split(o1, split)
-        e1 = _car_ends(maps, a1, nb, npi)
-        acc = {
-            "wmax": jnp.maximum(acc["wmax"], _hermite_max(w0, v0, w1, v1, dt)),
-            "sq": acc["sq"] + 0.5 * dt * (a0**2 + a1**2),
-            "end_sq": acc["end_sq"] + 0.5 * dt * (e0**2 + e1**2),
-            "frame_sq": acc["frame_sq"] + 0.5 * dt * (fs**2 + f1**2),
-            "apeak": jnp.maximum(acc["apeak"], jnp.abs(a1)),
-            "end_peak": jnp.maximum(acc["end_peak"], jnp.abs(e1)),
-            "fpeak": jnp.maximum(acc["fpeak"], jnp.maximum(jnp.abs(fs), jnp.abs(f1))),
-            "gpeak": jnp.maximum(acc["gpeak"], jnp.abs(g1)),
-        }
-        return (z1, w1, v1, a1, e1, acc), ((w1, a1) if histories else None)
-
-    acc0 = {"wmax": jnp.full((n_p, B), -jnp.inf), "sq": jnp.zeros((nb + npi, B)), "end_sq": jnp.zeros_like(e_prev),
-            "frame_sq": jnp.zeros((nf, B)), "apeak": jnp.abs(a_prev), "end_peak": jnp.abs(e_prev),
-            "fpeak": jnp.abs(f_prev), "gpeak": jnp.abs(g_prev)}
-    init = (jnp.zeros((N, B)), w_prev, v_prev, a_prev, e_prev, acc0)
-    (zT, _, _, _, _, acc), hist = jax.lax.scan(step, init, (maps.M, maps.m, xs_r, maps.dts))
-    acc["finite"] = jnp.all(jnp.isfinite(zT), 0) & jnp.all(jnp.isfinite(acc["wmax"]), 0) & \
-        jnp.all(jnp.isfinite(acc["sq"]), 0)
-    return acc, (w_prev, a_prev), hist
 
 
 def _finish(maps: StepMaps, acc, B):
@@ -297,30 +82,21 @@ def _finish(maps: StepMaps, acc, B):
     return out
 
 
-def _integrate(maps: StepMaps, source, histories: bool):
+def _integrate(maps: StepMaps, source, B: int, histories: bool):
     """The scan of eq. (2) with the batch as the last (contiguous) dimension.
 
     Arguments:
         maps: the step maps.
-        source: ``("nodes", R)`` with the profile inputs ``(K', n_nodes·2n_c, B)``
-            (node-major, then ``h``/``h'``, then contact), or ``("grid", G)``
-            (see :func:`_profile_inputs_batch`).
+        source: the profile inputs (:func:`~.scan.integrate_steps`).
+        B: batch size.
         histories: also return the histories of :func:`run_fast`.
 
     Returns:
         The metrics dict, every entry with a trailing batch axis.
     """
-    n_p, nb, npi, nf, ng, nc = maps.sizes
+    nb, npi = maps.sizes[1], maps.sizes[2]
     Kp = maps.dts.shape[0]
-    kind, data = source
-    B = data.shape[-1]
-    if kind == "grid":
-        inputs = lambda k: _grid_inputs(maps, data, k)  # noqa: E731
-        xs_r = jnp.arange(Kp)
-    else:
-        inputs = lambda r: r  # noqa: E731
-        xs_r = data
-    acc, (w_prev, a_prev), hist = _scan(maps, inputs, xs_r, B, histories)
+    acc, (w_prev, a_prev), hist = integrate_steps(maps, source, B, histories)
     out = _finish(maps, acc, B)
     if histories:
         w_hist, a_hist = hist  # (K', n_p, B), (K', n_acc, B)
@@ -334,40 +110,99 @@ def _integrate(maps: StepMaps, source, histories: bool):
 
 
 def run_maps(maps: StepMaps, irregularity=None, *, histories: bool = False):
-    """Integrate one crossing with prebuilt step maps; see :func:`run_fast`.
+    """Integrate one crossing with step maps; see :func:`run_fast`.
 
     Under ``jax.vmap`` over the irregularity the maps stay shared (unbatched);
     :func:`run_batch` lays a batch out more efficiently.
 
     Arguments:
-        maps: :class:`~.maps.StepMaps` from :func:`~.maps.build_maps`.
+        maps: :class:`~.maps.StepMaps` from :func:`~.maps.build_maps` (whole or in blocks).
         irregularity: the profile (``None``: smooth).
         histories: as :func:`run_fast`.
 
     Returns:
         The metrics of :func:`run_fast`.
     """
-    irregularity = Smooth() if irregularity is None else irregularity
-    R = _profile_inputs(maps, irregularity)
-    out = _integrate(maps, ("nodes", R.reshape(R.shape[0], -1, 1)), histories)
+    if irregularity is None or isinstance(irregularity, Smooth):
+        src = ("zeros", 1)
+    else:
+        R = profile_inputs(maps, irregularity)
+        src = ("nodes", R.reshape(R.shape[0], -1, 1))
+    out = _integrate(maps, src, 1, histories)
     return jax.tree_util.tree_map(lambda a: a[..., 0], out)
 
 
-def run_batch(maps: StepMaps, profiles, *, histories: bool = False):
+def _input_bytes(maps: StepMaps, profiles) -> float:
+    """Bytes of one run's profile inputs and their sampling's temporaries: for the
+    FFT grid three arrays of ``(n_nodes − 1) · 2 · N_fft`` numbers (spectra, samples,
+    the batch-last grid), else ``K' · n_c · n_nodes · 2``."""
+    one = jax.tree_util.tree_map(lambda a: a[0], profiles)
+    item = jnp.zeros(()).dtype.itemsize
+    nn = maps.xnodes.shape[-1]
+    if fft_ready(maps, one):
+        return 3.0 * (nn - 1) * 2 * (one.period / maps.grid[0]) * item
+    return float(maps.dts.shape[0] * maps.sizes[-1] * nn * 2 * item)
+
+
+def _batch_first(out):
+    return jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, -1, 0), out)
+
+
+def _run_part(maps: StepMaps, profiles, histories: bool):
+    """:func:`run_batch` for one part of a batch (batch first)."""
+    B = jax.tree_util.tree_leaves(profiles)[0].shape[0]
+    src = profile_inputs_batch(maps, profiles, lazy=maps.blocked)
+    return _batch_first(_integrate(maps, src, B, histories))
+
+
+def _run_blocked_parts(maps: StepMaps, parts, part: int):
+    """:func:`run_batch` over maps in blocks for a batch in parts (leading part
+    axis): every block's maps are built once and run for each part in turn.
+
+    Returns:
+        The metrics, ``(n_parts, part, …)``.
+    """
+    kind = "grid" if fft_ready(maps, jax.tree_util.tree_map(lambda a: a[0, 0], parts)) else "profiles"
+    data = jax.lax.map(lambda p: profile_inputs_batch(maps, p)[1], parts) if kind == "grid" else parts
+    acc, _, _ = integrate_steps(maps, (kind, data), part, False, parted=True)
+    return jax.vmap(lambda a: _batch_first(_finish(maps, a, part)))(acc)
+
+
+def run_batch(maps: StepMaps, profiles, *, histories: bool = False, input_budget: float | None = None):
     """Integrate a batch of crossings, one per profile, with shared step maps.
+
+    A batch whose profile inputs exceed ``input_budget`` (:func:`~.blocks.batch_split`:
+    nearly equal parts) runs in parts, one after the other, so that the
+    inputs of one part stay in the processor's cache: over whole maps each part
+    is sampled and run in turn (``lax.map``); over maps in blocks every block's
+    maps are built once and the parts run through them in turn.
 
     Arguments:
         maps: :class:`~.maps.StepMaps` from :func:`~.maps.build_maps`.
         profiles: a batch of profiles (an ``Irregularity`` pytree whose leaves
             have a leading batch axis, e.g. ``jax.vmap(generator)(keys)``).
-        histories: as :func:`run_fast`.
+        histories: as :func:`run_fast` (the batch then runs in one part).
+        input_budget: bytes for the profile inputs of one part (default
+            :data:`~.blocks.INPUT_BUDGET_BYTES`).
 
     Returns:
         The metrics of :func:`run_fast`, each with a leading batch axis
         (histories: batch first, then time).
     """
-    out = _integrate(maps, _profile_inputs_batch(maps, profiles), histories)
-    return jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, -1, 0), out)
+    B = jax.tree_util.tree_leaves(profiles)[0].shape[0]
+    part = B if histories else batch_split(B, _input_bytes(maps, profiles), input_budget)
+    if part >= B:
+        return _run_part(maps, profiles, histories)
+    n = math.ceil(B / part)
+    pad = n * part - B
+    parts = jax.tree_util.tree_map(
+        lambda a: jnp.concatenate([a, jnp.broadcast_to(a[-1:], (pad,) + a.shape[1:])]).reshape((n, part) + a.shape[1:]),
+        profiles)
+    if maps.blocked:
+        out = _run_blocked_parts(maps, parts, part)
+    else:
+        out = jax.lax.map(lambda p: _run_part(maps, p, False), parts)
+    return jax.tree_util.tree_map(lambda a: a.reshape((n * part,) + a.shape[2:])[:B], out)
 
 
 def run_smooth(maps: StepMaps, n: int, *, histories: bool = False):
@@ -381,14 +216,12 @@ def run_smooth(maps: StepMaps, n: int, *, histories: bool = False):
     Returns:
         The metrics of :func:`run_fast`, each with a leading batch axis of ``n``.
     """
-    nn = maps.xnodes.shape[-1]
-    nc = maps.sizes[-1]
-    out = _integrate(maps, ("nodes", jnp.zeros((maps.dts.shape[0], nc * nn * 2, n))), histories)
-    return jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, -1, 0), out)
+    return _batch_first(_integrate(maps, ("zeros", n), n, histories))
 
 
 def run_fast(guideway: AbstractGuideway, vehicle, speed, irregularity=None, *, tail_s: float = 0.5, probes=None,
-             dx: float | None = None, plan: StepPlan | None = None, method: str = "gl6", histories: bool = False):
+             dx: float | None = None, plan: StepPlan | None = None, method: str = "gl6", histories: bool = False,
+             blocks="auto", budget: float | None = None):
     r"""One crossing by fixed Runge–Kutta steps in position; the study's metrics.
 
     Arguments:
@@ -409,6 +242,8 @@ def run_fast(guideway: AbstractGuideway, vehicle, speed, irregularity=None, *, t
             sixth-order method, ``ω_max Δt <= 0.5``) or ``"rk4"``.
         histories: also return ``t`` and, at every step node, ``deflection``
             ``(K'+1, n_p)``, ``car_body_accel`` and ``pitch_accel`` ``(K'+1, n_bodies)``.
+        blocks, budget: whole step maps or maps in blocks (:func:`~.maps.build_maps`,
+            :mod:`.blocks`; default: whole maps when they fit the budget).
 
     Returns:
         Dict: ``max_deflection_m`` ``(n_p,)``, ``static_deflection_m`` ``(n_p,)``,
@@ -426,5 +261,5 @@ def run_fast(guideway: AbstractGuideway, vehicle, speed, irregularity=None, *, t
             solver, :func:`~maglev_jax.solvers.adaptive.simulate`).
     """
     maps = build_maps(guideway, vehicle, speed, tail_s=tail_s, probes=probes, dx=dx, plan=plan, method=method,
-                      irregularity=irregularity)
+                      irregularity=irregularity, blocks=blocks, budget=budget)
     return run_maps(maps, irregularity, histories=histories)

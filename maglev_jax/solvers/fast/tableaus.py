@@ -165,12 +165,17 @@ def _collocation_map(tab: Tableau, A_acc, F, h, n: int, nv: int):
     Av = [A[:, vel] for A in Aa]
     S = jnp.block([[(jnp.eye(m) if i == l else jnp.zeros((m, m))) - (h * h * a2[i, l]) * Ap[i] - (h * a[i, l]) * Av[i]
                     for l in range(s)] for i in range(s)])
+    used = sorted({int(k) for k in tab.node_of_stage})  # the forcing of the other nodes (the ends) is not read
     R = []
     for i in range(s):
         Rz = Aa[i].at[:, vel].add((h * c[i]) * Ap[i])  # A_i (z + h c_i D z), D: velocities into position slots
-        Rf = [F[k][vel] if k == int(tab.node_of_stage[i]) else jnp.zeros((m, W)) for k in range(n_nodes)]
+        Rf = [F[k][vel] if k == int(tab.node_of_stage[i]) else jnp.zeros((m, W)) for k in used]
         R.append(jnp.concatenate([Rz] + Rf, 1))
-    U = jnp.linalg.solve(S, jnp.concatenate(R)).reshape(s, m, cols)
+    Uu = jnp.linalg.solve(S, jnp.concatenate(R)).reshape(s, m, N + len(used) * W)
+    blocks = [Uu[..., :N]] + [Uu[..., N + used.index(k) * W:N + (used.index(k) + 1) * W] if k in used
+                              else jnp.zeros((s, m, W)) for k in range(n_nodes)]
+    U = jnp.concatenate(blocks, -1)
+    assert U.shape == (s, m, cols)
     out = jnp.concatenate([jnp.eye(N), jnp.zeros((N, n_nodes * W))], 1)
     out = out.at[pos, vel].add(h)
     out = out.at[pos].add((h * h) * jnp.einsum("l,lmc->mc", jnp.asarray(ba), U))
