@@ -125,6 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--design", choices=("paper", "per-frame"), default="paper",
                    help="four parameters shared by all frames, or four per frame (default paper)")
     p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="iteration budget")
+    p.add_argument("--engine", choices=("fast", "diffrax"), default=None,
+                   help="fast: the step maps of each design built once, the K profiles run as one batch (default "
+                        "for a linear vehicle); diffrax: the adaptive solver per profile")
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("stability", help="eigenvalues of the vehicle standing on the guideway: self-excited "
@@ -428,7 +431,7 @@ def cmd_optimize(args) -> int:
     try:
         res = optimize_suspension(cfg, method=args.method, objective=args.objective, realizations=args.realizations,
                                   design=args.design, max_iterations=args.max_iterations, metric=args.metric,
-                                  tail_s=args.tail_s)
+                                  tail_s=args.tail_s, engine=args.engine)
     except ValueError as e:
         raise InputError(str(e)) from None
     out = res.to_dict()

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
@@ -145,7 +144,8 @@ def rough_terms(settings: ReproduceSettings, cases: dict) -> dict:
         name → ``{"tail": ..., "crossing_only": ...}``: the means over the ``K``
         profiles of the optimisation (ride index, peak and RMS car-end
         acceleration, peak air gap, peak deflection) over the window with the
-        configuration's tail and over the crossing alone (the same profiles).
+        configuration's tail and over the crossing alone (the same profiles), on
+        the optimisation's default engine (the fast one for this linear car).
 
     Raises:
         SolverError: the solver did not finish a rough run.
@@ -153,13 +153,14 @@ def rough_terms(settings: ReproduceSettings, cases: dict) -> dict:
     cfg = _optimisation_config(settings)
     obj = rough_objective(cfg, settings.opt_realizations, seed=int(cfg.data["roughness"]["seed"]))
     paper, frames = (SuspensionDesign(per_frame=pf, n_frames=obj.car.n_frames) for pf in (False, True))
+    windows = (("tail", obj), ("crossing_only", obj.with_tail(0.0)))
     out = {}
     for name, values in cases.items():
         uniform = all(np.ndim(v) == 0 for v in values.values())  # the optimiser's own compiled design space
         space = paper if uniform else frames
         x = np.concatenate([np.broadcast_to(np.asarray(values[k], float), (space.width,)) for k in space.names])
         out[name] = {}
-        for window, o in (("tail", obj), ("crossing_only", eqx.tree_at(lambda o: o.tail_s, obj, jnp.asarray(0.0)))):
+        for window, o in windows:
             t = design_terms(o, space, jnp.asarray(x))
             if not bool(t["success"]):
                 raise SolverError(f"the solver did not finish a rough run of the {name} suspension")

@@ -3,8 +3,12 @@ optimisers, re-simulation of the result and the ``optimize`` command.
 
 The paper's problem (10 modes, tight tolerances) is for the measured runs; these
 tests use a cheaper model of the same problem: 4 modes, a 0.1 s tail, 201 saved
-instants and, where finite differences are taken, a fixed step so that the
-objective is a smooth function of the parameters (no step-size switching).
+instants and, where finite differences are taken on the adaptive engine, a fixed
+step so that the objective is a smooth function of the parameters (no step-size
+switching). The optimisations run on the default engine (the fast one for this
+linear car); what is the adaptive engine's own (its gradients through diffrax, its
+generator profiles, ``maglev-jax simulate`` reproducing its objective) names
+``engine="diffrax"``. The fast engine's own tests: ``test_optimize_fast.py``.
 """
 
 import json
@@ -99,7 +103,7 @@ OBJECTIVE_CASES = {
 def test_objective_gradient_matches_central_differences(case):
     kw = dict(OBJECTIVE_CASES[case])
     cfg = rough_config() if kw["objective"] == "rough" else fast_config()
-    obj = objective_from_config(cfg, solver=FIXED, **kw)
+    obj = objective_from_config(cfg, solver=FIXED, engine="diffrax", **kw)
     space = SuspensionDesign()
     # an interior point away from the initial one (all four terms active for the penalties)
     x = np.array([3.1e7, 5.9e5, 1.9e5, 2.3e4])
@@ -119,7 +123,8 @@ def test_objective_gradient_matches_central_differences(case):
 def test_forward_and_reverse_mode_gradients_agree():
     # forward mode (one tangent per variable, diffrax.ForwardMode) is what "auto"
     # picks for the paper's 4 variables; it must give reverse mode's gradient
-    obj = objective_from_config(rough_config(), solver=FIXED, objective="rough", realizations=2, seed=3)
+    obj = objective_from_config(rough_config(), solver=FIXED, objective="rough", realizations=2, seed=3,
+                                engine="diffrax")
     space = SuspensionDesign()
     x = jnp.asarray([3.1e7, 5.9e5, 1.9e5, 2.3e4])
     f_r, g_r = value_and_grad_design(obj, space, x, mode="reverse")
@@ -218,8 +223,9 @@ def test_gradient_run_improves_and_never_leaves_box(gradient_run):
     obj = [h["objective"] for h in r.history]
     assert all(b <= a for a, b in zip(obj, obj[1:]))  # a descent method
     assert r.history[0]["objective"] == r.objective_initial and obj[-1] == r.objective_final
-    # a gradient evaluation costs several forward runs; its count uses the measured ratio
-    assert 1.0 < r.grad_cost_ratio < 20.0
+    # its count uses the measured ratio of a gradient evaluation to a forward run with every metric (on the
+    # fast engine the gradient of the ride index alone may cost less than that run)
+    assert 0.2 < r.grad_cost_ratio < 20.0
     assert r.n_simulations == pytest.approx(r.n_evaluations * r.grad_cost_ratio)
     pct = r.percent_change
     for k in SUSPENSION_PARAMETERS:
@@ -239,17 +245,23 @@ def test_pattern_and_gradient_agree(gradient_run, pattern_run):
 
 def test_params_final_resimulated_gives_objective_final(gradient_run, tmp_path):
     r = gradient_run
-    resp = resimulate(r, "final")
-    assert float(mj.ride_index(resp)) == pytest.approx(r.objective_final, rel=1e-10)
+    assert r.engine == "fast"
+    resp = resimulate(r, "final")  # the adaptive solver, whatever the engine (its histories make the figures)
+    # the engines agree to 3e-4 here: the fast plan's tail is whole steps (0.2 % shorter), its step 0.52 m,
+    # and the adaptive RMS runs over 201 saved instants (exact re-simulation: test_optimize_fast.py)
+    assert float(mj.ride_index(resp)) == pytest.approx(r.objective_final, rel=1e-3)
     # through a parameter file, as `maglev-jax simulate --params` reads it
     path = tmp_path / "final.toml"
     path.write_text(r.config_final().to_toml())
     cfg = mj.load_config(path)
     g, car = cfg.build()
     resp2 = mj.simulate(g, car, cfg.speed, tail_s=cfg.tail_s, solver=cfg.solver())
-    assert float(mj.ride_index(resp2)) == pytest.approx(r.objective_final, rel=1e-10)
-    red = response_reductions(resimulate(r, "initial"), resp)
-    assert red["ride_index_pct"] == pytest.approx(100 * (1 - r.objective_final / r.objective_initial), rel=1e-8)
+    assert float(mj.ride_index(resp2)) == pytest.approx(float(mj.ride_index(resp)), rel=1e-12)
+    r0 = resimulate(r, "initial")
+    red = response_reductions(r0, resp)
+    assert red["ride_index_pct"] == pytest.approx(100 * (1 - float(mj.ride_index(resp)) / float(mj.ride_index(r0))),
+                                                  rel=1e-10)
+    assert red["ride_index_pct"] == pytest.approx(100 * (1 - r.objective_final / r.objective_initial), abs=0.05)
     md = optimization_table_md(r)
     assert md.count("\n| ") == 5 and "paper change" in md
 
@@ -266,9 +278,9 @@ def test_pattern_vmap_and_per_frame_design():
 
 def test_rough_objective_is_deterministic_and_uses_realization_0():
     cfg = rough_config()
-    a = objective_from_config(cfg, "rough", realizations=2, seed=5, solver=FIXED)
-    b = objective_from_config(cfg, "rough", realizations=2, seed=5, solver=FIXED)
-    one = objective_from_config(cfg, "rough", realizations=1, seed=5, solver=FIXED)
+    a = objective_from_config(cfg, "rough", realizations=2, seed=5, solver=FIXED, engine="diffrax")
+    b = objective_from_config(cfg, "rough", realizations=2, seed=5, solver=FIXED, engine="diffrax")
+    one = objective_from_config(cfg, "rough", realizations=1, seed=5, solver=FIXED, engine="diffrax")
     space = SuspensionDesign()
     x = jnp.asarray(space.vector(mj.paper_suspension()))
     assert float(evaluate_design(a, space, x)) == float(evaluate_design(b, space, x))
@@ -283,7 +295,7 @@ def test_rough_objective_is_deterministic_and_uses_realization_0():
 @pytest.mark.parametrize("kwargs, needle", [
     (dict(method="newton"), "method"), (dict(objective="wavy"), "objective"), (dict(design="all"), "design"),
     (dict(realizations=0, objective="rough"), "realizations"), (dict(air_gap_weight=-1.0), "air_gap_weight"),
-    (dict(bounds={"kp": (3.0e7, 4.0e7)}), "outside the bounds"),
+    (dict(bounds={"kp": (3.0e7, 4.0e7)}), "outside the bounds"), (dict(engine="rk4"), "engine"),
 ])
 def test_bad_arguments(kwargs, needle):
     cfg = fast_config()
@@ -346,10 +358,10 @@ def _params_file(tmp_path):
 def test_cli_optimize_json_and_out(tmp_path, capsys):
     out = tmp_path / "opt"
     rc = cli.main(["optimize", "--params", str(_params_file(tmp_path)), "--max-iterations", "2", "--json",
-                   "--out", str(out)])
+                   "--engine", "diffrax", "--out", str(out)])
     assert rc == 0
     d = json.loads(capsys.readouterr().out)
-    assert CLI_KEYS <= set(d)
+    assert CLI_KEYS <= set(d) and d["engine"] == "diffrax" and d["engine_info"] is None
     assert set(d["params_final"]) == {"kp", "cp", "ks", "cs"} and len(d["params_final"]["kp"]) == 4
     assert d["method"] == "gradient" and d["n_iterations"] <= 2
     for name in ("result.json", "table.md", "params_final.toml", "history.png", "car_body_accel_before_after.png",
@@ -377,6 +389,7 @@ def run_main(argv):
     (["--method", "newton"], "--method"), (["--objective", "bumpy"], "--objective"),
     (["--realizations", "0"], "--realizations"), (["--realizations", "x"], "--realizations"),
     (["--objective", "rough"], "roughness.model"), (["--max-iterations", "0"], "--max-iterations"),
+    (["--engine", "rk4"], "--engine"),
 ])
 def test_cli_optimize_bad_flags_exit_2(flags, needle, capsys, tmp_path):
     smooth = tmp_path / "smooth.toml"
@@ -405,7 +418,7 @@ def test_objective_metrics_and_window_are_those_of_the_response():
                 "car_end_rms": float(np.max(np.asarray(mj.rms(jnp.asarray(ends), r.t))))}
         c = cfg.with_overrides(simulation__tail_s=tail)
         for metric, value in want.items():
-            obj = objective_from_config(c, "smooth", metric=metric)
+            obj = objective_from_config(c, "smooth", metric=metric, engine="diffrax")
             assert float(evaluate_design(obj, space, x)) == pytest.approx(value, rel=1e-10), (metric, tail)
     # the crossing alone is a shorter window: a different ride index
     assert want["ride_index"] != pytest.approx(float(mj.ride_index(mj.simulate(g, car, cfg.speed, tail_s=0.1,

@@ -21,7 +21,12 @@ Table 4, from Table 5's initial values. Variants:
 * optional penalties: ``+ w_gap · max|air gap| + w_defl · max deflection`` and
   exterior quadratic penalties above chosen limits;
 * ``design="paper"``: four variables shared by every frame; ``"per-frame"``:
-  each frame its own four (16 variables per car, 48 for a train of 3).
+  each frame its own four (16 variables per car, 48 for a train of 3);
+* ``engine``: ``"fast"`` (:mod:`maglev_jax.solvers.fast`: the step maps of a design
+  built once per evaluation on a static step plan, the ``K`` profiles run through
+  them as one batch; the default for a linear vehicle) or ``"diffrax"`` (the
+  adaptive solver per profile; the default for a nonlinear levitation law, which
+  the fast engine refuses).
 
 Two optimisers share the objective and never own the model:
 
@@ -32,7 +37,7 @@ Two optimisers share the objective and never own the model:
   initial value; stops on the projected-gradient norm or the relative change.
 * the MATLAB-style generalized pattern search of
   :mod:`maglev_jax.studies.optimize.pattern` (opportunistic, or complete poll with all
-  ``2N`` points in one vmapped call).
+  ``2N`` points in one compiled call).
 
 :func:`optimize_suspension` runs either from a :class:`~maglev_jax.io.config.Config`
 and returns an :class:`OptimizationResult`. :func:`pareto_front` sweeps weighted
@@ -43,6 +48,8 @@ sums of the ride index and a second measure with a vmapped projected Adam, and
 Modules, one concept each:
 
 * :mod:`~maglev_jax.studies.optimize.design`: the design variables and their box;
+* :mod:`~maglev_jax.studies.optimize.engine`: the engines of the objective, the fast
+  engine's step plan and profiles;
 * :mod:`~maglev_jax.studies.optimize.objective`: the ride objective, its batched
   and differentiated evaluation (forward or reverse mode);
 * :mod:`~maglev_jax.studies.optimize.box`: the projected L-BFGS over the unit box;
@@ -58,6 +65,7 @@ Modules, one concept each:
 from .box import minimize_box
 from .design import DESIGNS, SUSPENSION_PARAMETERS, SuspensionDesign
 from .driver import METHODS, optimize_suspension
+from .engine import ENGINES, FastEngine, build_fast_engine, fast_profiles
 from .objective import (
     FORWARD_MODE_MAX_VARIABLES,
     GRADIENT_MODES,
@@ -108,4 +116,8 @@ __all__ = [
     "OBJECTIVES",
     "DESIGNS",
     "FORWARD_MODE_MAX_VARIABLES",
+    "ENGINES",
+    "FastEngine",
+    "build_fast_engine",
+    "fast_profiles",
 ]

@@ -35,6 +35,7 @@ from .objective import (
     _gradient_mode,
     _terms_and_grad,
     design_terms,
+    evaluate_design,
     evaluate_designs,
     objective_from_config,
 )
@@ -81,6 +82,8 @@ class _Search:
     message: str
     n_simulations: float
     grad_cost_ratio: float | None = None
+    terms0: dict | None = None
+    """The terms at the start point, where the search computed them."""
 
 
 class _History:
@@ -116,9 +119,10 @@ class _History:
 
 
 def _problem(config, objective, realizations, seed, design, n_cars, names, bounds, solver, metric, tail_s,
-             penalties) -> _Problem:
-    """The configuration (with ``tail_s`` and ``n_cars`` applied), its objective and
-    the design space, checked: a maglev car, the start point inside the bounds."""
+             engine, penalties) -> _Problem:
+    """The configuration (with ``tail_s`` and ``n_cars`` applied), its objective on
+    ``engine`` and the design space, checked: a maglev car, the start point inside
+    the bounds."""
     cfg = load_config(None) if config is None else config
     if tail_s is not None:
         cfg = cfg.with_overrides(simulation__tail_s=float(tail_s))
@@ -126,7 +130,8 @@ def _problem(config, objective, realizations, seed, design, n_cars, names, bound
         raise ValueError(f"optimisation needs vehicle.type = 'maglev-car', got {cfg.data['vehicle']['type']!r}")
     if n_cars is not None:
         cfg = cfg.with_overrides(vehicle__n_cars=n_cars)
-    obj = objective_from_config(cfg, objective, realizations, seed, solver, metric=metric, **penalties)
+    obj = objective_from_config(cfg, objective, realizations, seed, solver, engine=engine, metric=metric,
+                                **penalties)
     space = SuspensionDesign(names, per_frame=(design == "per-frame"), n_frames=obj.car.n_frames, bounds=bounds)
     lo, hi = space.lower(), space.upper()
     x0 = space.vector(obj.car.suspension)
@@ -138,10 +143,21 @@ def _problem(config, objective, realizations, seed, design, n_cars, names, bound
 
 
 def _forward(objective, space, x):
-    """``J`` at ``x``, NaN where the solver failed: one compiled forward run
-    (:func:`design_terms`) serves the search, the terms and the cost measurement."""
-    t = design_terms(objective, space, x)
+    """``J`` at ``x``, NaN where the solver failed: the pattern search's evaluation.
+    With the fast engine from the terms ``J`` depends on alone
+    (:func:`evaluate_design`: the scan then carries nothing else); with the
+    adaptive engine from the run with every term (:func:`_simulation`: one compiled
+    program serves the search and the report)."""
+    if objective.engine == "fast":
+        return evaluate_design(objective, space, x)
+    t = _simulation(objective, space, x)
     return jnp.where(t["success"], t["objective"], jnp.nan)
+
+
+def _simulation(objective, space, x):
+    """One forward run with every term (:func:`design_terms`): the unit of the cost
+    measurement, and the terms reported at the start and the end."""
+    return design_terms(objective, space, x)
 
 
 def _check_start(f0: float) -> None:
@@ -149,13 +165,12 @@ def _check_start(f0: float) -> None:
         raise SolverError("the solver did not finish the window at the initial point; raise simulation.max_steps")
 
 
-def _gradient_cost(p: _Problem, mode: str, clock: Stopwatch) -> float:
-    """Measured wall time of a value-and-gradient run over a forward run (compiled)."""
+def _gradient_cost(p: _Problem, mode: str) -> float:
+    """Measured wall time of a value-and-gradient run over a forward run with every
+    term (both compiled already), one run each."""
     xm = jnp.asarray(p.x0)
-    with clock.compiling():
-        jax.block_until_ready(_forward(p.objective, p.space, xm))
     return (best_time(_terms_and_grad, p.objective, p.space, xm, mode, repeat=1)
-            / best_time(_forward, p.objective, p.space, xm))
+            / best_time(_simulation, p.objective, p.space, xm, repeat=1))
 
 
 def _run_gradient(p: _Problem, mode: str, clock: Stopwatch, history: _History, *, max_iterations, gtol, ftol,
@@ -167,8 +182,9 @@ def _run_gradient(p: _Problem, mode: str, clock: Stopwatch, history: _History, *
     with clock.compiling():  # the first gradient evaluation gives the initial value
         terms0, g0 = jax.block_until_ready(_terms_and_grad(obj, space, jnp.asarray(x0), mode))
         f0 = float(jnp.where(terms0["success"], terms0["objective"], jnp.nan))
+        full0 = jax.block_until_ready(_simulation(obj, space, jnp.asarray(x0)))  # every term, for the report
     _check_start(f0)
-    ratio = _gradient_cost(p, mode, clock) if measure_cost else None
+    ratio = _gradient_cost(p, mode) if measure_cost else None
     cost = (ratio if ratio is not None else 1.0) * p.realizations
     start = {"x": np.asarray(x0, float), "out": (terms0, g0)}
 
@@ -191,15 +207,16 @@ def _run_gradient(p: _Problem, mode: str, clock: Stopwatch, history: _History, *
         )
     return _Search(f0=f0, x_final=np.clip(lo + res["u"] * width, lo, p.upper), f_final=res["f"] * f0,
                    n_iterations=res["n_iterations"], n_evaluations=res["n_evaluations"], message=res["message"],
-                   n_simulations=res["n_evaluations"] * cost, grad_cost_ratio=ratio)
+                   n_simulations=res["n_evaluations"] * cost, grad_cost_ratio=ratio, terms0=full0)
 
 
-def _batched(p: _Problem, times: list, clock: Stopwatch) -> Callable:
-    """The vmapped objective of a complete poll, compiled once for ``2N`` points."""
+def _batched(p: _Problem, times: list, clock: Stopwatch) -> tuple[Callable, float]:
+    """The objective of a complete poll in one compiled call for ``2N`` points
+    (:func:`evaluate_designs`), compiled here, and its value at the start point."""
     obj, space, x0 = p.objective, p.space, p.x0
     n_poll = 2 * space.n_variables
     with clock.compiling():
-        jax.block_until_ready(evaluate_designs(obj, space, jnp.broadcast_to(jnp.asarray(x0), (n_poll, x0.size))))
+        f0 = evaluate_designs(obj, space, jnp.broadcast_to(jnp.asarray(x0), (n_poll, x0.size)))[0]
 
     def batch_fun(xs):
         k = xs.shape[0]  # pad to 2N points: one compiled shape for every poll
@@ -208,22 +225,32 @@ def _batched(p: _Problem, times: list, clock: Stopwatch) -> Callable:
         times.extend([time.perf_counter()] * k)
         return vals
 
-    return batch_fun
+    return batch_fun, float(f0)
 
 
 def _run_pattern(p: _Problem, method: str, clock: Stopwatch, history: _History, *, max_iterations,
                  pattern_options) -> _Search:
     """:func:`pattern_search` on ``J(x)``: opportunistic (``"pattern"``) or a complete
-    poll of the ``2N`` points in one vmapped call (``"pattern-vmap"``)."""
+    poll of the ``2N`` points in one compiled call (``"pattern-vmap"``, which then
+    also gives the start point's value)."""
     obj, space, x0 = p.objective, p.space, p.x0
-    with clock.compiling():
-        f0 = float(_forward(obj, space, jnp.asarray(x0)))
-    _check_start(f0)
     times = []  # the clock time of every evaluation, for the history
-    batch_fun = _batched(p, times, clock) if method == "pattern-vmap" else None
+    batch_fun = None
+    if method == "pattern-vmap":
+        batch_fun, f0 = _batched(p, times, clock)
+    with clock.compiling():
+        if batch_fun is None:
+            f0 = float(_forward(obj, space, jnp.asarray(x0)))
+        full0 = jax.block_until_ready(_simulation(obj, space, jnp.asarray(x0)))  # every term, for the report
+    _check_start(f0)
+    start = [np.asarray(x0, float)]
 
     def fun(x):
-        v = float(_forward(obj, space, jnp.asarray(x)))
+        if start and np.allclose(x, start[0], rtol=1e-14, atol=0.0):  # the start point: evaluated already
+            start.clear()
+            v = f0
+        else:
+            v = float(_forward(obj, space, jnp.asarray(x)))
         times.append(time.perf_counter())
         return v
 
@@ -234,12 +261,12 @@ def _run_pattern(p: _Problem, method: str, clock: Stopwatch, history: _History, 
         res = pattern_search(fun, x0, p.lower, p.upper, **opts)
     return _Search(f0=f0, x_final=res.x, f_final=res.fun, n_iterations=res.n_iterations,
                    n_evaluations=res.n_evaluations, message=res.message,
-                   n_simulations=float(res.n_evaluations * p.realizations))
+                   n_simulations=float(res.n_evaluations * p.realizations), terms0=full0)
 
 
-def _terms(objective, design, x):
-    """The terms at ``x`` as floats; the solver must have finished."""
-    t = design_terms(objective, design, jnp.asarray(x, float))
+def _terms(objective, design, x, t=None):
+    """The terms at ``x`` as floats (``t``: computed already); the solver must have finished."""
+    t = _simulation(objective, design, jnp.asarray(x, float)) if t is None else t
     if not bool(t["success"]):
         raise SolverError("the solver did not finish the window at the design point; raise simulation.max_steps")
     return {k: float(v) for k, v in t.items() if k != "success"}
@@ -249,7 +276,7 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
                         design="paper", n_cars=None, max_iterations=None, names=SUSPENSION_PARAMETERS,
                         bounds=None, gtol=1e-6, ftol=1e-10, pattern_options=None, measure_cost=True, solver=None,
                         gradient_mode="auto", progress: Callable | None = None, metric="ride_index",
-                        tail_s=None, **penalties) -> OptimizationResult:
+                        tail_s=None, engine=None, **penalties) -> OptimizationResult:
     """Optimise the suspension of a configuration's car for ride comfort.
 
     Arguments:
@@ -257,7 +284,7 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             two spans, 10 modes, one car at 150 m/s, Table 5 initial values).
         method: ``"gradient"`` (:func:`minimize_box` with exact gradients through
             the solver), ``"pattern"`` (MATLAB GPS, opportunistic poll) or
-            ``"pattern-vmap"`` (complete poll, the ``2N`` points in one vmapped call).
+            ``"pattern-vmap"`` (complete poll, the ``2N`` points in one compiled call).
         objective: ``"smooth"`` or ``"rough"`` (mean over ``realizations``
             profiles with keys ``fold_in(PRNGKey(seed), k)``; ``seed`` default
             ``roughness.seed``).
@@ -273,9 +300,9 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             :func:`~maglev_jax.studies.optimize.pattern_search`.
         measure_cost: time one forward run and one value-and-gradient run
             (compiled) to count gradient evaluations in simulations.
-        gradient_mode: ``"auto"`` (forward mode up to
-            :data:`FORWARD_MODE_MAX_VARIABLES` variables, reverse above),
-            ``"forward"`` or ``"reverse"``.
+        gradient_mode: ``"auto"`` (with the adaptive engine forward mode up to
+            :data:`FORWARD_MODE_MAX_VARIABLES` variables, reverse above; with the
+            fast engine reverse), ``"forward"`` or ``"reverse"``.
         progress: called with each history entry as it is recorded.
         solver: a :class:`~maglev_jax.solvers.adaptive.SolverConfig` instead of the config's.
         metric: what is minimised per run (:data:`OBJECTIVE_METRICS`): ``"ride_index"``
@@ -283,6 +310,10 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
             the measure the paper's section 5.4 reports).
         tail_s: the free-vibration tail of the window (s) instead of the config's
             ``simulation.tail_s``; ``0``: the crossing alone.
+        engine: ``"fast"`` (the step maps of each design built once, the ``K``
+            profiles run as one batch), ``"diffrax"`` (the adaptive solver per
+            profile) or ``None`` (fast for a linear vehicle, diffrax for a
+            nonlinear levitation law); see :mod:`~maglev_jax.studies.optimize.engine`.
         **penalties: ``air_gap_weight``, ``deflection_weight``, ``air_gap_limit``,
             ``deflection_limit``, ``penalty`` (see :func:`ride_objective`).
 
@@ -291,6 +322,7 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
 
     Raises:
         ValueError: bad choices, or an initial point outside the bounds.
+        NonlinearVehicleError: ``engine="fast"`` for a nonlinear levitation law.
         SolverError: the solver failed at the start or the end point.
     """
     clock = Stopwatch()
@@ -300,8 +332,8 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
     check_choice("design", design, DESIGNS)
     check_choice("metric", metric, OBJECTIVE_METRICS)
     p = _problem(config, objective, realizations, seed, design, n_cars, names, bounds, solver, metric, tail_s,
-                 penalties)
-    mode = _gradient_mode(gradient_mode, p.space.n_variables) if method == "gradient" else None
+                 engine, penalties)
+    mode = _gradient_mode(gradient_mode, p.space.n_variables, p.objective.engine) if method == "gradient" else None
     history = _History(p, clock, progress)
     if method == "gradient":
         run = _run_gradient(p, mode, clock, history, max_iterations=max_iterations, gtol=gtol, ftol=ftol,
@@ -310,6 +342,7 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
         run = _run_pattern(p, method, clock, history, max_iterations=max_iterations,
                            pattern_options=pattern_options)
     space, cfg = p.space, p.config
+    terms_initial = _terms(p.objective, space, p.x0, run.terms0)
     p_init, p_final = space.as_dict(p.x0, p.base), space.as_dict(run.x_final, p.base)
     pct = {k: [100.0 * (b - a) / a for a, b in zip(p_init[k], p_final[k])] for k in SUSPENSION_PARAMETERS}
     return OptimizationResult(
@@ -319,7 +352,8 @@ def optimize_suspension(config=None, *, method="gradient", objective="smooth", r
         objective=objective, design=design, n_variables=space.n_variables, realizations=p.realizations,
         seed=None if objective == "smooth" else int(cfg.data["roughness"]["seed"] if seed is None else seed),
         n_evaluations=int(run.n_evaluations), grad_cost_ratio=run.grad_cost_ratio, compile_s=float(clock.compile_s),
-        message=run.message, terms_initial=_terms(p.objective, space, p.x0),
+        message=run.message, terms_initial=terms_initial,
         terms_final=_terms(p.objective, space, run.x_final), config=cfg, design_space=space, solver=p.objective.solver,
-        gradient_mode=mode, total_s=clock.total(), metric=metric, tail_s=cfg.tail_s,
+        gradient_mode=mode, total_s=clock.total(), metric=metric, tail_s=cfg.tail_s, engine=p.objective.engine,
+        engine_info=p.objective.engine_info(),
     )

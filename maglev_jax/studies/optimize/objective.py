@@ -9,8 +9,11 @@ peak or RMS car-end acceleration), over one smooth run (``objective="smooth"``) 
 ``K`` rough realizations with fixed keys ``fold_in(PRNGKey(seed), k)``
 (``objective="rough"``: common random numbers, so ``J`` is a deterministic function
 of the suspension). The objective is evaluated at a design vector alone
-(:func:`evaluate_design`), in a vmapped batch (:func:`evaluate_designs`) or with its
-gradient in forward or reverse mode (:func:`value_and_grad_design`).
+(:func:`evaluate_design`), over a batch of designs (:func:`evaluate_designs`) or with
+its gradient in forward or reverse mode (:func:`value_and_grad_design`), by either
+engine of :mod:`~maglev_jax.studies.optimize.engine` (``engine=None``: the fast
+step-map engine for a linear vehicle, the adaptive solver for a nonlinear
+levitation law).
 """
 
 from __future__ import annotations
@@ -26,8 +29,10 @@ from ...model.profiles import realization_keys
 from ...model.vehicle import Suspension
 from ...outputs.metrics import rms, ride_index
 from ...solvers.adaptive import SolverConfig, simulate
+from ...solvers.fast import default_dx
 from ._choices import check_choice
 from .design import SuspensionDesign
+from .engine import FastEngine, build_fast_engine, fast_profiles, fast_runs, objective_engine
 
 __all__ = [
     "OBJECTIVES",
@@ -51,6 +56,10 @@ OBJECTIVE_METRICS = ("ride_index", "car_end_peak", "car_end_rms")
 RMS car-end acceleration (m/s², the worse end of the worse car)."""
 
 
+_PENALISED = ("air_gap_peak", "max_deflection")
+"""The terms a penalty can act on."""
+
+
 def _relu2(x):
     return jnp.square(jnp.maximum(x, 0.0))
 
@@ -68,6 +77,15 @@ class RideObjective(eqx.Module):
     (one smooth run when ``profiles`` is ``None``). RMS values run over the
     window of ``tail_s`` (the crossing plus that free-vibration tail).
 
+    ``engine="fast"``: every evaluation builds the step maps of the suspension once
+    and runs the ``K`` profiles through them as one batch, on the static step plan
+    of ``fast`` (its window is fixed: :meth:`with_tail` gives the objective over
+    another one); ``engine="diffrax"``: one adaptive solve per profile.
+
+    :meth:`terms` computes every term; :meth:`value` (and calling the objective)
+    only those ``J`` depends on (the metric and ``penalty_terms``), so that a
+    search and its gradient skip the others.
+
     Fields:
         guideway, car, speed, tail_s: the model (traced; the optimiser never owns it).
         profiles: batched :class:`~maglev_jax.model.irregularity.Irregularity` (leading
@@ -77,8 +95,17 @@ class RideObjective(eqx.Module):
             ``inf`` for none; traced.
         penalty: factor ``ρ`` (m/s²) of the limit penalties.
         probes: deflection probes (static; ``None``: midspans).
-        solver: static :class:`~maglev_jax.solvers.adaptive.SolverConfig`.
+        solver: static :class:`~maglev_jax.solvers.adaptive.SolverConfig` (the
+            adaptive engine's, and the one a re-simulation uses).
         metric: static, one of :data:`OBJECTIVE_METRICS`.
+        engine: static, ``"fast"`` or ``"diffrax"``
+            (:data:`~maglev_jax.studies.optimize.engine.ENGINES`).
+        fast: static :class:`~maglev_jax.studies.optimize.engine.FastEngine` (the
+            step plan) with the fast engine, else ``None``.
+        penalty_terms: static, the terms besides the metric that ``J`` depends on
+            (``"air_gap_peak"`` for a non-zero weight or a finite limit of the
+            air gap, ``"max_deflection"`` likewise); a weight or limit changed
+            afterwards to act on another term is an error.
     """
 
     guideway: eqx.Module
@@ -94,6 +121,9 @@ class RideObjective(eqx.Module):
     probes: tuple | None = eqx.field(static=True)
     solver: SolverConfig = eqx.field(static=True)
     metric: str = eqx.field(static=True, default="ride_index")
+    engine: str = eqx.field(static=True, default="diffrax")
+    fast: FastEngine | None = eqx.field(static=True, default=None)
+    penalty_terms: tuple[str, ...] = eqx.field(static=True, default=_PENALISED)
 
     def _one(self, car, profile):
         r = simulate(self.guideway, car, self.speed, irregularity=profile, tail_s=self.tail_s,
@@ -108,37 +138,140 @@ class RideObjective(eqx.Module):
             "success": r.success,
         }
 
+    def _runs(self, car) -> dict:
+        """The per-run terms of ``car``: ``(K,)`` arrays, scalars when smooth."""
+        if self.engine == "fast":
+            return fast_runs(self.guideway, car, self.speed, self.fast, self.profiles, self.probes)
+        if self.profiles is None:
+            return self._one(car, None)
+        return jax.vmap(lambda p: self._one(car, p))(self.profiles)
+
     def terms(self, suspension: Suspension) -> dict:
         """Ride index, peak and RMS car-end acceleration, peak air-gap variation, peak
         deflection (means over the realizations), the objective ``J`` and the solver
-        success flag."""
+        success flag.
+
+        Arguments:
+            suspension: the :class:`~maglev_jax.model.vehicle.Suspension` (may be traced).
+
+        Returns:
+            Dict of scalars: ``ride_index``, ``car_end_peak``, ``car_end_rms``,
+            ``air_gap_peak``, ``max_deflection``, ``success`` and ``objective``.
+        """
         car = eqx.tree_at(lambda c: c.suspension, self.car, suspension)
-        if self.profiles is None:
-            out = self._one(car, None)
+        out = self._runs(car)
+        if self.profiles is not None:
+            out = {k: (jnp.all(v) if k == "success" else jnp.mean(v)) for k, v in out.items()}
+        return {**out, "objective": self._guard(self._objective(out, _PENALISED))}
+
+    def value(self, suspension: Suspension):
+        """The objective ``J`` from the terms it depends on alone, and whether the
+        runs succeeded.
+
+        Arguments:
+            suspension: the :class:`~maglev_jax.model.vehicle.Suspension` (may be traced).
+
+        Returns:
+            ``(J, success)``: ``J`` (m/s², NaN where a run failed) and the flag.
+        """
+        car = eqx.tree_at(lambda c: c.suspension, self.car, suspension)
+        runs = self._runs(car)
+        names = (self.metric,) + self.penalty_terms
+        if self.engine == "fast":  # fixed steps: a run fails only by leaving the finite numbers
+            ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(runs[k])) for k in names]))
         else:
-            runs = jax.vmap(lambda p: self._one(car, p))(self.profiles)
-            out = {k: (jnp.all(v) if k == "success" else jnp.mean(v)) for k, v in runs.items()}
-        J = (out[self.metric] + self.air_gap_weight * out["air_gap_peak"]
-             + self.deflection_weight * out["max_deflection"]
-             + self.penalty * (_relu2(out["air_gap_peak"] / self.air_gap_limit - 1.0)
-                               + _relu2(out["max_deflection"] / self.deflection_limit - 1.0)))
-        return {**out, "objective": J}
+            ok = jnp.all(runs["success"])
+        out = {k: runs[k] if self.profiles is None else jnp.mean(runs[k]) for k in names}
+        J = self._guard(self._objective(out, self.penalty_terms))
+        return jnp.where(ok, J, jnp.nan), ok
 
     def __call__(self, suspension: Suspension):
         """The objective ``J`` (m/s²); NaN when the solver failed (never a silent value)."""
-        t = self.terms(suspension)
-        return jnp.where(t["success"], t["objective"], jnp.nan)
+        return self.value(suspension)[0]
+
+    def _objective(self, out: dict, names) -> jax.Array:
+        """``J`` from the (mean) terms ``out``, with the penalties on ``names`` alone."""
+        weights = {"air_gap_peak": (self.air_gap_weight, self.air_gap_limit),
+                   "max_deflection": (self.deflection_weight, self.deflection_limit)}
+        J = out[self.metric]
+        for k in names:
+            w, limit = weights[k]
+            J = J + w * out[k] + self.penalty * _relu2(out[k] / limit - 1.0)
+        return J
+
+    def _guard(self, J):
+        """``J``, raising at run time where the traced fields no longer match the
+        static set-up: the fast engine's window, or a penalty outside ``penalty_terms``."""
+        bad = []
+        if self.engine == "fast":  # the static plan fixes the window
+            bad.append(self.tail_s != self.fast.tail_s)
+        for k, (w, limit) in (("air_gap_peak", (self.air_gap_weight, self.air_gap_limit)),
+                              ("max_deflection", (self.deflection_weight, self.deflection_limit))):
+            if k not in self.penalty_terms:
+                bad.append((w != 0) | jnp.isfinite(limit))
+        if not bad:
+            return J
+        return eqx.error_if(J, jnp.any(jnp.stack(bad)),
+                            "RideObjective.tail_s or a penalty weight or limit differs from what the objective was "
+                            "built for; build it again (ride_objective, RideObjective.with_tail)")
 
     @property
     def n_realizations(self) -> int:
+        """Runs per evaluation, ``K`` (1 when smooth)."""
         if self.profiles is None:
             return 1
         return int(jax.tree_util.tree_leaves(self.profiles)[0].shape[0])
 
+    def engine_info(self) -> dict | None:
+        """The fast engine's step plan in words and numbers
+        (:meth:`~maglev_jax.studies.optimize.engine.FastEngine.info`), ``None`` with
+        the adaptive engine."""
+        return None if self.fast is None else self.fast.info(self.speed)
+
+    def with_tail(self, tail_s) -> RideObjective:
+        """The objective over another window: the crossing plus ``tail_s`` of free
+        vibration, with the same profiles (and, with the fast engine, the same step).
+
+        Arguments:
+            tail_s: the tail (s), >= 0; for a rough objective no longer than its own
+                (its profiles cover that window).
+
+        Returns:
+            A :class:`RideObjective`.
+
+        Raises:
+            ValueError: a negative tail, or a longer one for a rough objective.
+        """
+        tail, own = float(tail_s), float(self.tail_s)
+        if not (np.isfinite(tail) and tail >= 0):
+            raise ValueError(f"tail_s must be a finite number of seconds >= 0, got {tail_s}")
+        if self.profiles is not None and tail > own:
+            raise ValueError(f"tail_s = {tail:g} s is longer than the rough objective's {own:g} s, which its "
+                             "profiles cover; build a new rough objective for a longer window")
+        fast = self.fast
+        if self.engine == "fast":
+            fast = build_fast_engine(self.guideway, self.car, self.speed, tail, dx=fast.dx, method=fast.method,
+                                     profile_kind=fast.profile_kind, period=fast.period)
+        return dataclasses.replace(self, tail_s=jnp.asarray(tail, float), fast=fast)
+
+
+def _fast_engine_of(guideway, car, speed, tail_s, profiles, dx, method) -> FastEngine:
+    """The fast engine's step plan of :func:`ride_objective`: at ``dx``, or by
+    default :func:`~maglev_jax.solvers.fast.default_dx` (no longer than the
+    profiles' sample spacing)."""
+    one = None if profiles is None else jax.tree_util.tree_map(lambda a: a[0], profiles)
+    if dx is None and one is not None:
+        if getattr(one, "dx", None) is None:
+            raise ValueError("ride_objective: pass dx (m), a step resolving the profiles' shortest wavelength "
+                             "(lambda_min/10), for the fast engine with these profiles; rough_objective chooses it")
+        dx = default_dx(guideway, float(speed), one, method=method)
+    return build_fast_engine(guideway, car, speed, tail_s, dx=dx, method=method)
+
 
 def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=None, solver=None,
                    air_gap_weight=0.0, deflection_weight=0.0, air_gap_limit=None, deflection_limit=None,
-                   penalty=1.0, metric="ride_index") -> RideObjective:
+                   penalty=1.0, metric="ride_index", engine=None, dx=None, method="gl6",
+                   fast: FastEngine | None = None) -> RideObjective:
     """Build the ride objective (see :class:`RideObjective` for the formula).
 
     Arguments:
@@ -147,15 +280,28 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
         profiles: batched irregularity (``K`` realizations) or ``None`` (smooth).
         tail_s: free-vibration tail (s).
         probes: deflection probes (m); ``None``: midspans.
-        solver: :class:`~maglev_jax.solvers.adaptive.SolverConfig`.
+        solver: :class:`~maglev_jax.solvers.adaptive.SolverConfig` (the adaptive
+            engine's; kept for re-simulation with the fast engine).
         air_gap_weight, deflection_weight: penalty weights (m/s² per m), >= 0.
         air_gap_limit, deflection_limit: limits (m, > 0) above which the
             quadratic penalty ``penalty · (G/G_lim − 1)²`` acts; ``None``: none.
         penalty: factor of the limit penalties (m/s²), >= 0.
         metric: what is minimised per run, one of :data:`OBJECTIVE_METRICS`.
+        engine: ``"fast"``, ``"diffrax"`` or ``None`` (fast for a linear
+            vehicle, diffrax for a nonlinear levitation law).
+        dx: the fast engine's largest step in position (m); default
+            :func:`~maglev_jax.solvers.fast.default_dx` (with profiles: needed
+            unless they carry a sample spacing).
+        method: the fast engine's integration method (``"gl6"``, ``"rk6"``, ``"rk4"``).
+        fast: a prebuilt :class:`~maglev_jax.studies.optimize.engine.FastEngine`
+            (its plan; overrides ``dx`` and ``method``).
 
     Returns:
         A :class:`RideObjective`, callable on a :class:`~maglev_jax.model.vehicle.Suspension`.
+
+    Raises:
+        ValueError: bad weights, limits, metric or engine.
+        NonlinearVehicleError: ``engine="fast"`` for a nonlinear levitation law.
     """
     check_choice("metric", metric, OBJECTIVE_METRICS)
     for name, v in (("air_gap_weight", air_gap_weight), ("deflection_weight", deflection_weight),
@@ -165,6 +311,13 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
     for name, v in (("air_gap_limit", air_gap_limit), ("deflection_limit", deflection_limit)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be a positive number of metres or None, got {v}")
+    engine = objective_engine(car, engine)
+    used = tuple(k for k, w, lim in zip(_PENALISED, (air_gap_weight, deflection_weight),
+                                         (air_gap_limit, deflection_limit)) if w != 0 or lim is not None)
+    if engine == "fast" and fast is None:
+        fast = _fast_engine_of(guideway, car, speed, tail_s, profiles, dx, method)
+    elif engine != "fast":
+        fast = None
     return RideObjective(
         guideway=guideway, car=car, speed=jnp.asarray(speed, float), tail_s=jnp.asarray(tail_s, float),
         profiles=profiles,
@@ -173,18 +326,12 @@ def ride_objective(guideway, car, speed, *, profiles=None, tail_s=0.5, probes=No
         deflection_limit=jnp.asarray(np.inf if deflection_limit is None else deflection_limit, float),
         penalty=jnp.asarray(penalty, float),
         probes=None if probes is None else tuple(float(p) for p in np.atleast_1d(probes)),
-        solver=SolverConfig() if solver is None else solver, metric=metric,
+        solver=SolverConfig() if solver is None else solver, metric=metric, engine=engine, fast=fast,
+        penalty_terms=used,
     )
 
 
-def _profiles(config, realizations, seed):
-    """The ``K`` profiles of realizations ``0..K-1`` of ``seed`` (Monte Carlo's keys)."""
-    gen = config.profile_generator()
-    keys = realization_keys(seed, realizations)
-    return jax.vmap(gen)(keys)
-
-
-def smooth_objective(config, solver=None, **penalties) -> RideObjective:
+def smooth_objective(config, solver=None, *, engine=None, dx=None, method="gl6", **penalties) -> RideObjective:
     """The smooth-guideway ride objective of a :class:`~maglev_jax.io.config.Config`
     (its guideway, vehicle, speed, tail, probes and solver; ``solver`` overrides
     the config's): ``J`` of :class:`RideObjective` over one run, ``K = 1``.
@@ -192,6 +339,7 @@ def smooth_objective(config, solver=None, **penalties) -> RideObjective:
     Arguments:
         config: a :class:`~maglev_jax.io.config.Config`.
         solver: a :class:`~maglev_jax.solvers.adaptive.SolverConfig` instead of the config's.
+        engine, dx, method: the engine and the fast engine's step (see :func:`ride_objective`).
         **penalties: the weights, limits and metric of :func:`ride_objective`.
 
     Returns:
@@ -199,14 +347,21 @@ def smooth_objective(config, solver=None, **penalties) -> RideObjective:
     """
     g, v = config.build()
     return ride_objective(g, v, config.speed, tail_s=config.tail_s, probes=config.probes,
-                          solver=solver or config.solver(), **penalties)
+                          solver=solver or config.solver(), engine=engine, dx=dx, method=method, **penalties)
 
 
-def rough_objective(config, realizations=4, seed=None, solver=None, **penalties) -> RideObjective:
+def rough_objective(config, realizations=4, seed=None, solver=None, *, engine=None, dx=None, method="gl6",
+                    **penalties) -> RideObjective:
     """Mean ride objective over ``realizations`` rough profiles of the config's
     ``[roughness]`` PSD, keys ``fold_in(PRNGKey(seed), k)``, ``k < realizations``
-    (``seed`` default: ``roughness.seed``). Realization 0 is the profile that
-    ``maglev-jax simulate`` uses on a rough guideway.
+    (``seed`` default: ``roughness.seed``): the same profiles at every design.
+
+    The profiles are those of a Monte Carlo study on the same engine: with the
+    adaptive engine the configuration's generator profiles (realization 0 is the
+    profile that ``maglev-jax simulate`` uses on a rough guideway); with the fast
+    engine, on a uniform step plan, periodic spectral realizations of the PSD
+    sampled exactly by FFT (:func:`~maglev_jax.studies.optimize.engine.fast_profiles`),
+    at a step ``dx`` (default ``min(default_dx, λ_min/10)``).
 
     ``J(s) = mean_{k<K} m(s; h_k) + penalties`` (see :class:`RideObjective`).
 
@@ -215,6 +370,7 @@ def rough_objective(config, realizations=4, seed=None, solver=None, **penalties)
         realizations: ``K``, an integer >= 1.
         seed: the key seed (``None``: ``roughness.seed``).
         solver: a :class:`~maglev_jax.solvers.adaptive.SolverConfig` instead of the config's.
+        engine, dx, method: the engine and the fast engine's step (see :func:`ride_objective`).
         **penalties: the weights, limits and metric of :func:`ride_objective`.
 
     Returns:
@@ -229,13 +385,21 @@ def rough_objective(config, realizations=4, seed=None, solver=None, **penalties)
         raise ValueError("objective 'rough' needs roughness.model other than 'smooth'")
     seed = int(config.data["roughness"]["seed"] if seed is None else seed)
     g, v = config.build()
-    return ride_objective(g, v, config.speed, profiles=_profiles(config, int(realizations), seed),
-                          tail_s=config.tail_s, probes=config.probes, solver=solver or config.solver(),
-                          **penalties)
+    engine = objective_engine(v, engine)
+    gen = config.profile_generator()
+    keys = realization_keys(seed, int(realizations))
+    common = dict(tail_s=config.tail_s, probes=config.probes, solver=solver or config.solver(), engine=engine)
+    if engine == "diffrax":
+        return ride_objective(g, v, config.speed, profiles=jax.vmap(gen)(keys), **common, **penalties)
+    fast = build_fast_engine(g, v, config.speed, config.tail_s, dx=dx, method=method,
+                             wavelength_min=gen.psd.wavelength_min)
+    profiles, kind, period = fast_profiles(gen, fast.plan, keys)
+    fast = dataclasses.replace(fast, profile_kind=kind, period=period)
+    return ride_objective(g, v, config.speed, profiles=profiles, fast=fast, **common, **penalties)
 
 
-def objective_from_config(config, objective="smooth", realizations=4, seed=None, solver=None,
-                          **penalties) -> RideObjective:
+def objective_from_config(config, objective="smooth", realizations=4, seed=None, solver=None, *, engine=None,
+                          dx=None, method="gl6", **penalties) -> RideObjective:
     """:func:`smooth_objective` or :func:`rough_objective` by name.
 
     Arguments:
@@ -243,16 +407,17 @@ def objective_from_config(config, objective="smooth", realizations=4, seed=None,
         objective: ``"smooth"`` or ``"rough"`` (:data:`OBJECTIVES`).
         realizations, seed: the rough objective's ``K`` and key seed (ignored when smooth).
         solver: a :class:`~maglev_jax.solvers.adaptive.SolverConfig` instead of the config's.
+        engine, dx, method: the engine and the fast engine's step (see :func:`ride_objective`).
         **penalties: the weights, limits and metric of :func:`ride_objective`.
 
     Returns:
         The :class:`RideObjective`.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    check_choice("objective", objective, OBJECTIVES)
+    kw = dict(engine=engine, dx=dx, method=method, **penalties)
     if objective == "smooth":
-        return smooth_objective(config, solver, **penalties)
-    return rough_objective(config, realizations, seed, solver, **penalties)
+        return smooth_objective(config, solver, **kw)
+    return rough_objective(config, realizations, seed, solver, **kw)
 
 
 @eqx.filter_jit
@@ -273,42 +438,56 @@ def evaluate_design(objective: RideObjective, design: SuspensionDesign, x):
 
 GRADIENT_MODES = ("auto", "forward", "reverse")
 FORWARD_MODE_MAX_VARIABLES = 8
-"""``gradient_mode="auto"`` differentiates in forward mode up to this many design
-variables (one tangent per variable, cheaper to compile and, for the paper's 4
-variables, to run), in reverse mode above."""
+"""With the adaptive engine, ``gradient_mode="auto"`` differentiates in forward mode up
+to this many design variables (one tangent per variable, cheaper to compile and, for
+the paper's 4 variables, to run), in reverse mode above. With the fast engine
+``"auto"`` is always reverse mode: its value and gradient cost about 1.5 forward
+evaluations, forward mode with 4 tangents several times more."""
 
 
-def _gradient_mode(mode: str, n_variables: int) -> str:
+def _gradient_mode(mode: str, n_variables: int, engine: str = "diffrax") -> str:
+    """The differentiation mode ``"auto"`` stands for (see :data:`FORWARD_MODE_MAX_VARIABLES`).
+
+    Arguments:
+        mode: one of :data:`GRADIENT_MODES`.
+        n_variables: design variables.
+        engine: the objective's engine.
+
+    Returns:
+        ``"forward"`` or ``"reverse"``.
+    """
     check_choice("gradient_mode", mode, GRADIENT_MODES)
     if mode == "auto":
+        if engine == "fast":
+            return "reverse"
         return "forward" if n_variables <= FORWARD_MODE_MAX_VARIABLES else "reverse"
     return mode
 
 
 def _with_adjoint(objective: RideObjective, mode: str) -> RideObjective:
-    """The objective with its solver's adjoint set for ``mode`` differentiation."""
-    if objective.solver.adjoint == mode:
+    """The objective with its adaptive solver's adjoint set for ``mode`` differentiation."""
+    if objective.engine != "diffrax" or objective.solver.adjoint == mode:
         return objective
     return dataclasses.replace(objective, solver=dataclasses.replace(objective.solver, adjoint=mode))
 
 
 @eqx.filter_jit
 def _terms_and_grad(objective: RideObjective, design: SuspensionDesign, x, mode: str = "reverse"):
-    """``(terms, ∂J/∂x)``: :meth:`RideObjective.terms` at ``x`` with the
-    gradient of its objective ``J``, in ``mode`` (``"forward"``: one tangent per
-    variable through ``diffrax.ForwardMode``; ``"reverse"``: recursive
-    checkpointing)."""
+    """``({"objective": J, "success": ...}, ∂J/∂x)`` at ``x`` (:meth:`RideObjective.value`),
+    the gradient in ``mode`` (``"forward"``: one tangent per
+    variable, through ``diffrax.ForwardMode`` with the adaptive engine;
+    ``"reverse"``: recursive checkpointing with the adaptive engine, the
+    transposed scan with the fast one)."""
     objective = _with_adjoint(objective, mode)
 
     def fun(y):
-        t = objective.terms(design.suspension(y, objective.car.suspension))
-        return jnp.where(t["success"], t["objective"], jnp.nan), t
+        return objective.value(design.suspension(y, objective.car.suspension))
 
     if mode == "reverse":
-        (_, terms), g = jax.value_and_grad(fun, has_aux=True)(x)
-        return terms, g
-    _, g, terms = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,), has_aux=True))(jnp.eye(x.shape[0], dtype=x.dtype))
-    return jax.tree_util.tree_map(lambda a: a[0], terms), g
+        (J, ok), g = jax.value_and_grad(fun, has_aux=True)(x)
+        return {"objective": J, "success": ok}, g
+    J, g, ok = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,), has_aux=True))(jnp.eye(x.shape[0], dtype=x.dtype))
+    return {"objective": J[0], "success": ok[0]}, g
 
 
 def value_and_grad_design(objective: RideObjective, design: SuspensionDesign, x, mode: str = "reverse"):
@@ -318,20 +497,22 @@ def value_and_grad_design(objective: RideObjective, design: SuspensionDesign, x,
         objective, design: the problem.
         x: design vector ``(N,)``.
         mode: ``"reverse"`` (``jax.grad``, cost independent of ``N``),
-            ``"forward"`` (``N`` tangents, ``diffrax.ForwardMode``) or
-            ``"auto"`` (forward up to :data:`FORWARD_MODE_MAX_VARIABLES` variables).
+            ``"forward"`` (``N`` tangents) or ``"auto"`` (see
+            :data:`FORWARD_MODE_MAX_VARIABLES`).
 
     Returns:
         ``J`` (NaN where the solver failed) and its gradient ``(N,)``.
     """
     x = jnp.asarray(x, float)
-    terms, g = _terms_and_grad(objective, design, x, _gradient_mode(mode, int(x.shape[0])))
+    terms, g = _terms_and_grad(objective, design, x, _gradient_mode(mode, int(x.shape[0]), objective.engine))
     return jnp.where(terms["success"], terms["objective"], jnp.nan), g
 
 
 @eqx.filter_jit
 def evaluate_designs(objective: RideObjective, design: SuspensionDesign, xs):
-    """``J`` at each row of ``xs`` ``(k, N)`` in one vmapped call.
+    """``J`` at each row of ``xs`` ``(k, N)`` in one compiled call: vmapped with the
+    adaptive engine; one design after the other (``lax.map``) with the fast engine,
+    whose every evaluation already runs its ``K`` profiles as one batch.
 
     Arguments:
         objective, design: the problem (as :func:`evaluate_design`).
@@ -340,7 +521,12 @@ def evaluate_designs(objective: RideObjective, design: SuspensionDesign, xs):
     Returns:
         ``(k,)`` values ``J(x_i)``, NaN where the solver failed.
     """
-    return jax.vmap(lambda y: objective(design.suspension(y, objective.car.suspension)))(xs)
+    def one(y):
+        return objective(design.suspension(y, objective.car.suspension))
+
+    if objective.engine == "fast":
+        return jax.lax.map(one, xs)
+    return jax.vmap(one)(xs)
 
 
 @eqx.filter_jit

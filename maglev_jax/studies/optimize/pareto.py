@@ -30,8 +30,10 @@ def pareto_front(config=None, *, secondary="air_gap", n_points=6, n_steps=30, le
     air-gap variation or the peak guideway deflection, ``u`` the design normalised
     to the box) is minimised by ``n_steps`` of projected Adam (``optax.adam``,
     then ``optax.projections.projection_box``); all weights run together under
-    one ``jax.vmap``. The best iterate of each weight is kept, and the points
-    that no other point dominates in ``(f_R, S)`` are flagged.
+    one ``jax.vmap``, on the adaptive engine (``engine="diffrax"``: the fast
+    engine's step maps are built per design, and this sweep vmaps over the
+    designs of every weight). The best iterate of each weight is kept, and the
+    points that no other point dominates in ``(f_R, S)`` are flagged.
 
     Arguments:
         config: a :class:`~maglev_jax.io.config.Config` (``None``: the paper's case).
@@ -52,7 +54,7 @@ def pareto_front(config=None, *, secondary="air_gap", n_points=6, n_steps=30, le
     check_choice("secondary", secondary, ("air_gap", "deflection"))
     check_choice("design", design, DESIGNS)
     cfg = load_config(None) if config is None else config
-    obj = smooth_objective(cfg, solver)
+    obj = smooth_objective(cfg, solver, engine="diffrax")
     base = obj.car.suspension
     space = SuspensionDesign(names, per_frame=(design == "per-frame"), n_frames=obj.car.n_frames, bounds=bounds)
     lo, hi = jnp.asarray(space.lower()), jnp.asarray(space.upper())

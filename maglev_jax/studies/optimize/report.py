@@ -63,10 +63,14 @@ def _simulate_jit(guideway, car, speed, tail_s, profile, probes, solver):
 
 
 def resimulate(result: OptimizationResult, which: str = "final"):
-    """Simulate the optimised configuration with the initial or the final suspension.
+    """Simulate the optimised configuration with the initial or the final suspension,
+    by the adaptive solver whatever engine evaluated the objective (its histories
+    make the before/after figures).
 
     Smooth objective: the smooth guideway; rough objective: realization 0 of the
-    seed (the profile ``maglev-jax simulate`` uses). Same solver, probes and tail.
+    seed of the configuration's generator (the profile ``maglev-jax simulate``
+    uses; the fast engine's rough objective draws periodic profiles of the same PSD
+    instead). Same solver, probes and tail.
 
     Arguments:
         result: an :class:`OptimizationResult`.

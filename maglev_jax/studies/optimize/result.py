@@ -38,7 +38,8 @@ class OptimizationResult:
         realizations: rough profiles averaged by the objective.
         seed: the profiles' seed (``realization_key(seed, k)``).
         n_evaluations: objective or gradient calls.
-        grad_cost_ratio: value-and-gradient / forward wall time, measured
+        grad_cost_ratio: wall time of a value-and-gradient evaluation (of ``J``
+            alone) over that of a forward run with every metric, measured
             (``None`` for pattern search).
         compile_s: compilation time (s).
         message: the optimiser's stop reason.
@@ -46,6 +47,15 @@ class OptimizationResult:
         terms_final: the same at the end.
         config: the Config optimised.
         design_space: the SuspensionDesign searched.
+        solver: the adaptive solver's configuration (the adaptive engine's, and
+            the one :func:`~maglev_jax.studies.optimize.resimulate` uses).
+        metric: what the objective minimised per run.
+        tail_s: the free-vibration tail of the objective's window (s), as asked for.
+        engine: the engine that evaluated the objective, ``"fast"`` or ``"diffrax"``.
+        engine_info: with the fast engine, its step plan
+            (:meth:`~maglev_jax.studies.optimize.engine.FastEngine.info`: ``method``,
+            ``dx_m``, ``n_steps``, ``tail_s`` integrated, ``profiles``, ``period_m``);
+            else ``None``.
     """
 
     method: str
@@ -76,6 +86,8 @@ class OptimizationResult:
     total_s: float = 0.0
     metric: str = "ride_index"
     tail_s: float = 0.5
+    engine: str = "diffrax"
+    engine_info: dict | None = None
 
     @property
     def window(self) -> str:
@@ -96,7 +108,9 @@ class OptimizationResult:
         --params`` on its :meth:`~maglev_jax.io.config.Config.to_toml` text runs the
         objective's case: ``roughness.model = "smooth"`` for the smooth objective;
         for the rough one, ``roughness.seed`` = the objective's seed (``simulate``
-        then runs realization 0, the objective itself when ``realizations = 1``)."""
+        then runs realization 0 of the generator: with the adaptive engine the
+        objective itself when ``realizations = 1``; the fast engine's rough
+        objective samples its own periodic profiles of the same PSD and seed)."""
         params = self.params_final if which == "final" else self.params_initial
         extra = {"roughness__model": "smooth"} if self.objective == "smooth" else \
             {"roughness__model": self.config.data["roughness"]["model"], "roughness__seed": self.seed}
@@ -131,6 +145,8 @@ class OptimizationResult:
             "metric": self.metric,
             "tail_s": self.tail_s,
             "window": self.window,
+            "engine": self.engine,
+            "engine_info": self.engine_info,
             "message": self.message,
             "terms_initial": self.terms_initial,
             "terms_final": self.terms_final,
