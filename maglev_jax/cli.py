@@ -22,6 +22,7 @@ from .model.profiles import realization_key
 from .studies.speeds import parse_speeds
 from .solvers.options import SolverError
 from ._version import __version__
+from .io.compile_cache import enable_compilation_cache
 from .io.config import load_config
 from .io.files import atomic_savez, atomic_write_json, atomic_write_text, dumps_json, prepare_out_dir, run_metadata
 from .io.stability_report import parse_positions, stability_rows, stability_table
@@ -560,6 +561,7 @@ def _print_summary(s):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    enable_compilation_cache()
 
     def show(message, category, filename, lineno, file=None, line=None):
         if issubclass(category, ResolutionWarning):

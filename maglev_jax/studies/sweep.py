@@ -29,7 +29,7 @@ from .store import ChunkStore, pad_to
 from ..outputs.metrics import peak_abs
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.vehicle import G, assemble
-from ..solvers.fast import build_maps, default_dx, run_maps, step_plan
+from ..solvers.fast import build_maps, default_dx, lapack_threads, run_maps, step_plan
 from ..outputs.levitation import levitation_metrics
 
 # parse_speeds is re-exported from .speeds
@@ -114,9 +114,10 @@ def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, so
     ``fast = (plan, method)`` for the fast engine."""
     pad = pad_to(speeds, size)
     probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
-    if fast is not None:
-        out = jax.device_get(_fast_batch(guideway, vehicle, jnp.asarray(pad), probes_a, irregularity, fast[0],
-                                         float(tail_s), fast[1]))
+    if fast is not None:  # the maps' small LAPACK solves with one OpenBLAS thread (solvers/fast/threads.py)
+        with lapack_threads(1):
+            out = jax.device_get(_fast_batch(guideway, vehicle, jnp.asarray(pad), probes_a, irregularity, fast[0],
+                                             float(tail_s), fast[1]))
     else:
         out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
                                     irregularity, solver))

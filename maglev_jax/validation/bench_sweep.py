@@ -4,7 +4,9 @@ in one run on one machine, and how the cost grows with the number of speeds.
 Rows (the paper's car, 10 modes, smooth guideway, tail 0.5 s):
 
 - the whole command ``maglev-jax sweep --spans 1,2 --speeds 25:150:5 --json`` (26 speeds
-  × 2 guideways, start-up and compilation included) on each engine, in a fresh process;
+  × 2 guideways, start-up and compilation included) on each engine, in a fresh process
+  without the compilation cache, and on the fast engine with the cache empty and filled
+  (:mod:`maglev_jax.io.compile_cache`);
 - the DAFs' largest difference between the two;
 - in process, on two spans: the fast sweep's compile time and its cost per speed for
   1 … 101 speeds (one plan shared by all), beside the adaptive solver's per speed.
@@ -13,8 +15,10 @@ Rows (the paper's car, 10 modes, smooth guideway, tail 0.5 s):
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -27,11 +31,16 @@ __all__ = ["run_sweep_benchmark", "print_sweep_table", "COMMAND"]
 COMMAND = ["sweep", "--spans", "1,2", "--speeds", "25:150:5", "--json"]
 
 
-def _command(engine: str) -> tuple[float, dict]:
-    """Wall time (s) of the whole command in a fresh interpreter, and its JSON."""
+def _command(engine: str, cache: str = "off") -> tuple[float, dict]:
+    """Wall time (s) of the whole command in a fresh interpreter, and its JSON.
+
+    Arguments:
+        engine: ``"fast"`` or ``"diffrax"``.
+        cache: the compilation cache directory (``MAGLEV_JAX_CACHE``) or ``"off"``.
+    """
     t = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "maglev_jax.cli", *COMMAND, "--engine", engine],
-                         check=True, capture_output=True, text=True).stdout
+                         check=True, capture_output=True, text=True, env=dict(os.environ, MAGLEV_JAX_CACHE=cache)).stdout
     return time.perf_counter() - t, json.loads(out)
 
 
@@ -92,6 +101,11 @@ def run_sweep_benchmark(quick: bool = False, log=print) -> dict:
         wall, outs[engine] = _command(engine)
         res["command"][engine] = {"wall_s": wall, "inner_wall_s": outs[engine]["wall_s"]}
         log(f"maglev-jax {' '.join(COMMAND)} --engine {engine}: {wall:.2f} s")
+    with tempfile.TemporaryDirectory() as cache:  # the command line's compilation cache, empty then filled
+        cold, _ = _command("fast", cache)
+        warm, _ = _command("fast", cache)
+    res["command"]["fast"].update(cache_cold_s=cold, cache_warm_s=warm)
+    log(f"  fast, compilation cache empty: {cold:.2f} s, filled: {warm:.2f} s")
     res["daf_max_abs_difference"] = _daf_difference(outs["fast"], outs["diffrax"])
     res["scaling"] = _scaling((1, 6, 26) if quick else (1, 6, 26, 51, 101), log)
     res["adaptive_ms_per_speed"] = 1e3 * _adaptive_per_speed(log)
@@ -105,6 +119,8 @@ def print_sweep_table(res: dict, log=print) -> None:
     log("|---|---|---|")
     log(f"| whole command (s) | {c['fast']['wall_s']:.2f} | {c['diffrax']['wall_s']:.2f} |")
     log(f"| sweep inside it (s) | {c['fast']['inner_wall_s']:.2f} | {c['diffrax']['inner_wall_s']:.2f} |")
+    log(f"| whole command, compilation cache empty / filled (s) | {c['fast']['cache_cold_s']:.2f} / "
+        f"{c['fast']['cache_warm_s']:.2f} | |")
     log(f"\nlargest |DAF difference|: {res['daf_max_abs_difference']:.2e}\n")
     log("| speeds (two spans) | first call (s) | repeat (s) | ms per speed |")
     log("|---|---|---|---|")

@@ -51,6 +51,19 @@ def test_fast_plan_is_shared_and_the_tail_lasts_tail_s():
     assert p.n_tail == int(np.ceil(150.0 * 0.5 / d0 - 1e-9))
 
 
+def test_equal_plans_share_one_compiled_program(paper_pair):
+    """A sweep run again (a new plan with the same numbers) reuses the compiled
+    program: plans compare by value, and the repeat equals the first run bit for bit."""
+    from maglev_jax.studies.sweep import _fast_batch
+    g, car = mj.paper_guideway(2, 6), mj.paper_car()
+    assert fast_plan(g, car, SPEEDS, 0.5) == fast_plan(g, car, SPEEDS, 0.5)
+    assert fast_plan(g, car, SPEEDS, 0.5) != fast_plan(g, car, SPEEDS, 1.0)
+    n = _fast_batch._cache_size()
+    again = speed_sweep(g, car, SPEEDS, tail_s=0.5)
+    assert _fast_batch._cache_size() == n
+    np.testing.assert_array_equal(again["daf"], paper_pair[0]["daf"])
+
+
 def test_default_engine_rule():
     """Fast for a linear vehicle, diffrax when a solver is given, diffrax for EMS; the
     fast engine refuses EMS naming the other engine; an unknown engine names the choices."""

@@ -89,6 +89,18 @@ class StepPlan:
             return tail_s if self.n_tail else 0.0
         return self.n_tail * self.uniform_h / speed
 
+    def _key(self):
+        return (self.x.shape, self.x.tobytes(), self.on.shape, self.on.tobytes(), int(self.n_tail),
+                np.asarray(self.offsets, float).tobytes(), float(self.total_length), self.max_speed, self.uniform_h)
+
+    def __eq__(self, other):
+        """Equal plans (the same numbers) are one static configuration: a jitted
+        function keyed on a plan compiles once for all of them."""
+        return isinstance(other, StepPlan) and self._key() == other._key()
+
+    def __hash__(self):
+        return hash(self._key())
+
     @property
     def n_steps(self) -> int:
         """Steps of the crossing and the tail, ``K + n_tail``."""
