@@ -35,6 +35,7 @@ def test_turned_off_leaves_jax_alone(monkeypatch):
 
 def _run(cache):
     env = dict(os.environ, **{CACHE_ENV: str(cache)})
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)  # the test session's own cache (tests/conftest.py)
     out = subprocess.run(COMMAND, capture_output=True, text=True, env=env, timeout=600)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
