@@ -73,8 +73,8 @@ from .store import ChunkStore, pad_to
 from .distributed import broadcast_arrays, check_same, is_leader, run_on_leader, to_host
 from ..outputs.metrics import ride_metrics, select_metrics
 from ..solvers.adaptive import SolverConfig, simulate
-from ..model.levitation import NonlinearVehicleError
 from ..model.vehicle import assemble
+from .engines import pick_engine as _pick_engine
 from ..outputs.levitation import levitation_metrics
 from ..solvers.fast import build_maps, default_dx, lapack_threads, run_batch, run_smooth, step_plan
 from ..solvers.fast.nonlinear import fixed_step_plan, run_fixed_step
@@ -422,22 +422,15 @@ def run_study(guideway, vehicle, speeds, n_realizations: int, generator: Profile
 
 
 def pick_engine(vehicle, engine: str | None) -> str:
-    """The engine of a study: ``engine`` checked, or for ``None`` ``"fast"`` (linear
-    vehicle) / ``"fixed-step"`` (nonlinear levitation law).
+    """The engine of a Monte Carlo study: ``engine`` checked, or for ``None`` ``"fast"``
+    (linear vehicle) / ``"fixed-step"`` (nonlinear levitation law); the rule of every
+    study, :func:`maglev_jax.studies.engines.pick_engine`.
 
     Raises:
         ValueError: an unknown engine.
         NonlinearVehicleError: ``"fast"`` asked for a nonlinear vehicle.
     """
-    linear = assemble(vehicle).is_linear
-    if engine is None:
-        return "fast" if linear else "fixed-step"
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
-    if engine == "fast" and not linear:
-        raise NonlinearVehicleError("engine 'fast' steps a linear vehicle only and this vehicle's levitation law is "
-                                    "nonlinear; use engine 'fixed-step' (the default for it) or 'diffrax'")
-    return engine
+    return _pick_engine(vehicle, engine, ENGINES, "fixed-step")
 
 
 def _study_header(seed) -> dict:

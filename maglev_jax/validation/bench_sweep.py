@@ -39,8 +39,9 @@ def _command(engine: str, cache: str = "off") -> tuple[float, dict]:
         cache: the compilation cache directory (``MAGLEV_JAX_CACHE``) or ``"off"``.
     """
     t = time.perf_counter()
+    env = dict(os.environ, MAGLEV_JAX_CACHE=cache)
     out = subprocess.run([sys.executable, "-m", "maglev_jax.cli", *COMMAND, "--engine", engine],
-                         check=True, capture_output=True, text=True, env=dict(os.environ, MAGLEV_JAX_CACHE=cache)).stdout
+                         check=True, capture_output=True, text=True, env=env).stdout
     return time.perf_counter() - t, json.loads(out)
 
 
