@@ -7,10 +7,16 @@ study's own engine for a nonlinear one (which the fast engine refuses).
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
+from ..model.irregularity import periodic_profile
 from ..model.levitation import NonlinearVehicleError
+from ..model.spectra import FilterPSD
 from ..model.vehicle import assemble
 
-__all__ = ["pick_engine"]
+__all__ = ["pick_engine", "periodic_layout", "profile_source"]
 
 
 def pick_engine(vehicle, engine: str | None, engines: tuple[str, ...], nonlinear_default: str,
@@ -41,3 +47,44 @@ def pick_engine(vehicle, engine: str | None, engines: tuple[str, ...], nonlinear
         raise NonlinearVehicleError(f"{what} 'fast' steps a linear vehicle only and this vehicle's levitation law is "
                                     f"nonlinear; use {others} (default {nonlinear_default!r} for it)")
     return engine
+
+
+def periodic_layout(plan) -> tuple[float, int]:
+    """The period and FFT size of the fixed-step engines' periodic profiles on a uniform
+    plan: the shortest power-of-two number of steps ``h`` covering every node of every
+    contact.
+
+    Arguments:
+        plan: a uniform :class:`~maglev_jax.solvers.fast.StepPlan`.
+
+    Returns:
+        ``(period, n_fft)``: the period (m) and the number of FFT points.
+    """
+    k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
+    n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
+    return n_fft * plan.uniform_h, n_fft
+
+
+def profile_source(generator, plan):
+    """How a fixed-step engine's runs sample their profiles (the Monte Carlo study and
+    the fast objective alike): periodic spectral realizations sampled exactly by FFT on
+    a uniform plan (a spectral PSD), else the generator's own profiles.
+
+    Arguments:
+        generator: a :class:`~maglev_jax.model.profiles.ProfileGenerator`.
+        plan: the step plan.
+
+    Returns:
+        ``(kind, profile_of, period)``: the description in words, ``key -> profile``
+        (``None`` for a smooth guideway) and the period (m; ``None`` unless periodic).
+    """
+    psd = generator.psd
+    if psd is None:
+        return "smooth", None, None
+    if plan.uniform_h is not None and not isinstance(psd, FilterPSD):
+        period, n_fft = periodic_layout(plan)
+        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
+        return kind, (lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes)), float(period)
+    if isinstance(psd, FilterPSD):
+        return "generator, filter (exact Gaussian AR(1) path)", generator, None
+    return f"generator, spectral, {generator.amplitudes} amplitudes", generator, None

@@ -66,7 +66,6 @@ from tqdm import tqdm
 from .._checks import check_int, check_positive
 from .._version import __version__
 from ..io.files import run_metadata
-from ..model.irregularity import periodic_profile
 from ..model.profiles import ProfileGenerator, realization_keys
 from .speeds import check_speeds
 from .store import ChunkStore, pad_to
@@ -74,7 +73,7 @@ from .distributed import broadcast_arrays, check_same, is_leader, run_on_leader,
 from ..outputs.metrics import ride_metrics, select_metrics
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.vehicle import assemble
-from .engines import pick_engine as _pick_engine
+from .engines import pick_engine as _pick_engine, profile_source
 from ..outputs.levitation import levitation_metrics
 from ..solvers.fast import build_maps, default_dx, lapack_threads, run_batch, run_smooth, step_plan
 from ..solvers.fast.nonlinear import fixed_step_plan, run_fixed_step
@@ -191,7 +190,7 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     with lapack_threads(1):
         maps = jax.block_until_ready(jax.jit(lambda: build_maps(guideway, vehicle, V, tail_s=tail_s, probes=probes,
                                                                 plan=plan, method=method, budget=map_budget))())
-    kind, profile_of = _profile_source(generator, plan)
+    kind, profile_of, _ = profile_source(generator, plan)
 
     def run(maps, keys):
         B = keys.shape[0]
@@ -226,23 +225,6 @@ def fast_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, 
     return run_blocks, info
 
 
-def _profile_source(generator, plan):
-    """How the runs of a fixed-step engine sample their profiles: ``(kind, key -> profile)``
-    (periodic spectral realizations by FFT on a uniform plan, else the generator's)."""
-    psd = generator.psd
-    if psd is None:
-        return "smooth", None
-    if plan.uniform_h is not None and not isinstance(psd, FilterPSD):
-        k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
-        n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
-        period = n_fft * plan.uniform_h
-        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
-        return kind, (lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes))
-    if isinstance(psd, FilterPSD):
-        return "generator, filter (exact Gaussian AR(1) path)", generator
-    return f"generator, spectral, {generator.amplitudes} amplitudes", generator
-
-
 def fixed_step_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerator, *, tail_s=0.5, probes=None,
                             dx: float | None = None, n_dev: int = 1, histories: bool = False):
     """The fixed-step engine's chunk function at one speed (any levitation law): ``keys -> metrics``.
@@ -256,7 +238,7 @@ def fixed_step_chunk_runner(guideway, vehicle, speed, generator: ProfileGenerato
     V = float(speed)
     lam = None if generator.psd is None else generator.psd.wavelength_min
     plan = fixed_step_plan(guideway, vehicle, V, tail_s=tail_s, dx=dx, wavelength_min=lam)
-    kind, profile_of = _profile_source(generator, plan)
+    kind, profile_of, _ = profile_source(generator, plan)
 
     def one(key):
         prof = None if profile_of is None else profile_of(key)

@@ -29,16 +29,12 @@ The metrics of either engine have the names and formulas of
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
-from ...model.irregularity import periodic_profile
-from ...model.spectra import FilterPSD
 from ...solvers.fast import TABLEAUS, StepPlan, build_maps, default_dx, run_batch, run_maps, step_plan
-from ..engines import pick_engine
+from ..engines import pick_engine, profile_source
 from ._choices import check_choice
 
 __all__ = ["ENGINES", "FastEngine", "objective_engine", "build_fast_engine", "fast_profiles", "fast_runs"]
@@ -149,14 +145,6 @@ def build_fast_engine(guideway, vehicle, speed, tail_s, *, dx=None, method="gl6"
                       period=period)
 
 
-def _periodic_layout(plan: StepPlan):
-    """The period and FFT size of periodic profiles on a uniform plan: the shortest
-    power-of-two number of steps that covers every node of every contact."""
-    k_max = int(round(float(np.max(plan.offsets)) / plan.uniform_h))
-    n_fft = 1 << int(math.ceil(math.log2(plan.n_steps + k_max + 2)))
-    return n_fft * plan.uniform_h, n_fft
-
-
 def fast_profiles(generator, plan: StepPlan, keys):
     """The fast engine's profiles of the keys: periodic spectral realizations sampled
     by FFT on a uniform plan (a spectral PSD), else the generator's own.
@@ -172,17 +160,9 @@ def fast_profiles(generator, plan: StepPlan, keys):
         ``(profiles, description, period)``: the batched profiles (leading axis
         ``K``), their description in words and the period (m, or ``None``).
     """
-    psd = generator.psd
-    if plan.uniform_h is not None and not isinstance(psd, FilterPSD):
-        period, n_fft = _periodic_layout(plan)
-        kind = f"periodic spectral, {generator.amplitudes} amplitudes, period {period:.4g} m, FFT {n_fft}"
-        draw = jax.jit(jax.vmap(lambda k: periodic_profile(k, psd, period, amplitudes=generator.amplitudes)))
-        profiles = draw(keys)  # one compiled program instead of op-by-op dispatch
-        return profiles, kind, float(period)
-    if isinstance(psd, FilterPSD):
-        kind = "generator, filter (exact Gaussian AR(1) path)"
-    else:
-        kind = f"generator, spectral, {generator.amplitudes} amplitudes"
+    kind, profile_of, period = profile_source(generator, plan)
+    if period is not None:  # one compiled program instead of op-by-op dispatch
+        return jax.jit(jax.vmap(profile_of))(keys), kind, period
     return jax.vmap(generator)(keys), kind, None
 
 
