@@ -4,7 +4,7 @@
 * no module imports the package root (``maglev_jax/__init__.py`` only re-exports);
 * imports run one way through the layers
   model → outputs → solvers → io → studies → paper / validation → cli
-  (``_checks`` and ``_version`` are leaves anyone may import);
+  (``_checks``, ``_eval`` and ``_version`` are leaves anyone may import);
 * no function over 120 lines, no module over 600 lines.
 """
 
@@ -17,7 +17,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "maglev_jax"
 
-LAYERS = {"_checks": 0, "_version": 0, "model": 1, "outputs": 2, "solvers": 3, "io": 4, "studies": 5,
+LAYERS = {"_checks": 0, "_eval": 0, "_version": 0, "model": 1, "outputs": 2, "solvers": 3, "io": 4, "studies": 5,
           "paper": 6, "validation": 6, "cli": 7}
 MAX_FUNCTION_LINES = 120
 MAX_MODULE_LINES = 600

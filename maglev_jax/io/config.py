@@ -85,7 +85,7 @@ import numpy as np
 
 from .._checks import check_int, check_positive, check_range
 from ..model import presets
-from ..model.coupling import CoupledSystem
+from ..model.coupling import crossing_length
 from ..model.irregularity import AMPLITUDES
 from ..model.profiles import ProfileGenerator
 from ..model.spectra import make_psd
@@ -456,7 +456,7 @@ class Config:
             return int(s["n_save"])
         V = float(max_speed or self.speed)
         g, v = self.build()
-        t_end = float(CoupledSystem(g, v, V).crossing_time()) + self.tail_s
+        t_end = float(crossing_length(g, v)) / V + self.tail_s
         need = math.ceil(SAVES_PER_WAVELENGTH * V * t_end / float(psd.wavelength_min) * (1 - 1e-12)) + 1
         return max(int(s["n_save"]), need)
 

@@ -28,12 +28,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._eval import concrete_program
 from .guideway import AbstractGuideway
 from .irregularity import Irregularity, Smooth
 from .levitation import require_linear
 from .vehicle import VehicleSystem, assemble
 
-__all__ = ["CoupledSystem", "State", "accel_rows"]
+__all__ = ["CoupledSystem", "State", "accel_rows", "crossing_length"]
 
 State = tuple  # (q, q̇, Y, Ẏ, w): modes, vehicle DOFs, the levitation law's internal states
 
@@ -206,6 +207,21 @@ class CoupledSystem(eqx.Module):
         :meth:`kinematics_at`)."""
         qdd, Ydd, aux = self.accelerations_at(x, state, on, profile)
         return (state[1], qdd, state[3], Ydd, aux["w_rate"])
+
+
+@concrete_program
+def crossing_length(guideway, vehicle):
+    """Front-contact travel until the last contact leaves the guideway (m): the
+    crossing time of :class:`CoupledSystem` at unit speed, ``L_total + max d_i``
+    (one compiled program on concrete values).
+
+    Arguments:
+        guideway, vehicle: the system.
+
+    Returns:
+        The length (m), a scalar array.
+    """
+    return CoupledSystem(guideway, vehicle, 1.0).crossing_time()
 
 
 def accel_rows(guideway, veh: VehicleSystem, V, phi, dphi):

@@ -563,8 +563,16 @@ def _check_geometry(car):
 
 def assemble(vehicle) -> VehicleSystem:
     """The assembled :class:`VehicleSystem` of a vehicle model (returned as is if it
-    is one already)."""
-    return vehicle if isinstance(vehicle, VehicleSystem) else vehicle.assemble()
+    is one already); a concrete one by one compiled program, not some fifty array
+    operations each compiled on first use (a traced one in the trace)."""
+    if isinstance(vehicle, VehicleSystem):
+        return vehicle
+    return _assemble(vehicle) if is_concrete(vehicle) else vehicle.assemble()
+
+
+@eqx.filter_jit
+def _assemble(vehicle) -> VehicleSystem:
+    return vehicle.assemble()
 
 
 def state_space(vehicle):

@@ -58,6 +58,7 @@ import jax
 import numpy as np
 
 from .._checks import is_concrete
+from .._eval import concrete_program, top_level
 from ..model.coupling import CoupledSystem
 from ..model.irregularity import CosineSum, HermiteProfile, LinearProfile
 from ..model.vehicle import assemble
@@ -81,6 +82,11 @@ class ResolutionWarning(UserWarning):
     for the speed (see :mod:`maglev_jax.solvers.resolution` for the criteria)."""
 
 
+@concrete_program
+def _frequencies(guideway):
+    return guideway.frequencies()
+
+
 def beam_frequency_max(guideway) -> float | None:
     """Highest natural frequency ``ω_N`` of the retained beam modes (rad/s).
 
@@ -91,8 +97,7 @@ def beam_frequency_max(guideway) -> float | None:
         ``ω_N``; 0 for a guideway without modes; ``None`` when the frequencies
         are traced (nothing can be checked then).
     """
-    with jax.ensure_compile_time_eval():
-        omega = guideway.frequencies()
+    omega = _frequencies(guideway)
     if not is_concrete(omega):
         return None
     omega = np.asarray(omega, float)
@@ -151,24 +156,41 @@ def resolution_issues(guideway, vehicle, speed, *, solver=None, tail_s=0.5, irre
     solver = SolverConfig() if solver is None else solver
     if not is_concrete((guideway, vehicle, speed, tail_s, irregularity, wavelength_min)):
         return []
+    if top_level():  # the model's numbers by one compiled program (_numbers)
+        return _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min)
     # concrete inputs closed over by a jitted function: evaluate now, not staged
     with jax.ensure_compile_time_eval():
         return _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min)
 
 
-def _vehicle_frequency_max(veh) -> float:
+@concrete_program
+def _numbers(guideway, vehicle):
+    """The model's numbers the criteria read, computed by one compiled program (on
+    concrete values; not some sixty array operations compiled one by one).
+
+    Returns:
+        ``(ω, spans, crossing, rigid)``: the beam's frequencies (rad/s), the span
+        lengths (m), the crossing length (m: the crossing time at unit speed) and
+        the vehicle's rigid-track ``(M, C, K)`` (a nonlinear law by its
+        small-signal law; ``None`` without DOFs).
+    """
+    veh = assemble(vehicle)
+    rigid = veh.linearized().rigid_track_matrices() if veh.has_dofs else None
+    crossing = CoupledSystem(guideway, veh, 1.0).crossing_time()
+    return guideway.frequencies(), guideway.span_lengths(), crossing, rigid
+
+
+def _vehicle_frequency_max(rigid) -> float:
     """Largest ``|λ|`` of the vehicle's state matrix on rigid track (rad/s), the
-    ``A`` of :func:`~maglev_jax.model.vehicle.state_space`, in numpy (a check on
-    concrete numbers: no JAX operation to compile); a nonlinear law by its
-    small-signal law.
+    ``A`` of :func:`~maglev_jax.model.vehicle.state_space`, in numpy.
 
     Arguments:
-        veh: the assembled vehicle, with DOFs.
+        rigid: the rigid-track ``(M, C, K)`` of the vehicle (with DOFs).
 
     Returns:
         ``max |eig(A)|``, ``A = [[0, I], [−M⁻¹K, −M⁻¹C]]``.
     """
-    M, C, K = (np.asarray(a, float) for a in veh.linearized().rigid_track_matrices())
+    M, C, K = (np.asarray(a, float) for a in rigid)
     n = M.shape[0]
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
     return float(np.max(np.abs(np.linalg.eigvals(A))))
@@ -176,20 +198,18 @@ def _vehicle_frequency_max(veh) -> float:
 
 def _issues(guideway, vehicle, speed, solver, tail_s, irregularity, wavelength_min):
     V = float(np.max(np.asarray(speed, float)))
-    veh = assemble(vehicle)
-    omega_beam = beam_frequency_max(guideway)
-    omega_veh = 0.0
-    if veh.has_dofs:
-        omega_veh = _vehicle_frequency_max(veh)
+    omega, spans, crossing, rigid = jax.device_get(_numbers(guideway, vehicle))
+    omega_beam = float(np.max(omega)) if np.size(omega) else 0.0
+    omega_veh = 0.0 if rigid is None else _vehicle_frequency_max(rigid)
     omega_max = max(omega_beam, omega_veh)
     lam = wavelength_min if wavelength_min is not None else shortest_wavelength(irregularity)
     lam = None if lam is None else float(lam)
-    t_end = float(CoupledSystem(guideway, veh, V).crossing_time()) + float(tail_s)
+    t_end = float(crossing) / V + float(tail_s)
     dt_save = t_end / (solver.n_save - 1)
     issues = []
 
     if guideway.n_modes:
-        L_min = float(np.min(np.asarray(guideway.span_lengths())))
+        L_min = float(np.min(spans))
         omega_load = math.pi * V / L_min
         if omega_beam < MODE_MARGIN * omega_load:
             issues.append(

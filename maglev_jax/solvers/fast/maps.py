@@ -361,7 +361,7 @@ def _start_outputs(b: MapBuilder, x0, on0):
     return hs, _at_node(Hrs, 0, nc, nn)
 
 
-def _build_whole(b: MapBuilder, x, on, h, Kb: int):
+def _build_whole(b: MapBuilder, x, on, h, Kb: int, shape: tuple):
     """The maps of every crossing step, built ``Kb`` steps at a time into one buffer
     (the last block ends at the last step and overlaps its predecessor: a step's
     map does not depend on the block it is built in).
@@ -370,6 +370,7 @@ def _build_whole(b: MapBuilder, x, on, h, Kb: int):
         b: the builder.
         x, on, h: the crossing's geometry, ``(K, n_nodes)``, ``(K, n_c)``, ``(K,)``.
         Kb: steps per build block.
+        shape: ``(rows, cols)`` of one step's map (:func:`~.blocks.map_layout`).
 
     Returns:
         ``(M, m)``, ``(K, rows, cols)`` and ``(K, rows)``.
@@ -379,16 +380,16 @@ def _build_whole(b: MapBuilder, x, on, h, Kb: int):
         return _step_maps(b, x, on, h)
     starts = np.minimum(np.arange(math.ceil(K / Kb)) * Kb, K - Kb)
     x, on = jnp.asarray(x), jnp.asarray(on)
-    shape = jax.eval_shape(lambda: _step_maps(b, x[:Kb], on[:Kb], h[:Kb]))
 
     def block(carry, s):
         M, m = carry
         sl = lambda a: jax.lax.dynamic_slice_in_dim(a, s, Kb)  # noqa: E731
         Mb, mb = _step_maps(b, sl(x), sl(on), sl(h))
         put = jax.lax.dynamic_update_slice_in_dim
-        return (put(M, Mb, s, 0), put(m, mb, s, 0)), None
+        return (put(M, Mb.astype(dtype), s, 0), put(m, mb.astype(dtype), s, 0)), None
 
-    init = tuple(jnp.zeros((K,) + a.shape[1:], a.dtype) for a in shape)
+    dtype = jnp.result_type(h, *(a for a in jax.tree_util.tree_leaves(b) if eqx.is_inexact_array(a)))
+    init = (jnp.zeros((K,) + tuple(shape), dtype), jnp.zeros((K, shape[0]), dtype))
     return jax.lax.scan(block, init, jnp.asarray(starts))[0]
 
 
@@ -450,7 +451,7 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
         M = m = None
         geometry = block_geometry(x, plan.on, h, Kb)
     else:
-        M, m = _build_whole(b, x, plan.on, h, Kb)
+        M, m = _build_whole(b, x, plan.on, h, Kb, (rows, cols))
         geometry = None
     x_front = jnp.concatenate([jnp.asarray(xk), xk[-1] + tail_dx * jnp.arange(1, nt + 1)])
     return StepMaps(

@@ -14,10 +14,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import jax
 import numpy as np
 
 from ..._checks import check_positive, is_concrete
+from ..._eval import concrete_program
 from ...model.coupling import CoupledSystem
 from ...model.levitation import require_linear
 from ...model.vehicle import assemble
@@ -107,18 +107,32 @@ class StepPlan:
         return int(self.x.shape[0] - 1 + self.n_tail)
 
 
+@concrete_program
+def _window(guideway, vehicle):
+    """The window's geometry at unit speed (its times are front-contact positions),
+    by one compiled program on concrete values: guideway length, contact offsets,
+    crossing length and the positions where a contact enters or leaves the beam
+    (:class:`~maglev_jax.model.coupling.CoupledSystem`)."""
+    veh = linear_vehicle(vehicle)
+    unit = CoupledSystem(guideway, veh, 1.0)
+    return guideway.total_length(), veh.offsets, unit.crossing_time(), unit.jump_times()
+
+
+@concrete_program
+def _on_beam(guideway, vehicle, x):
+    """Which contacts are on the beam with the front contact at ``x`` (m), ``(K, 1)``."""
+    return CoupledSystem(guideway, linear_vehicle(vehicle), 1.0).on_guideway(x)
+
+
 def _geometry(guideway, vehicle):
-    """Total guideway length, contact offsets (concrete numbers: they fix the step
-    plan; evaluated eagerly even inside ``jax.jit`` when they are constants) and
-    the assembled, linear vehicle."""
-    with jax.ensure_compile_time_eval():
-        total = guideway.total_length()
-        veh = linear_vehicle(vehicle)
-        d = veh.offsets
-    if not is_concrete((total, d)):
+    """Total guideway length, contact offsets, crossing length and jump positions
+    (concrete numbers: they fix the step plan; evaluated even inside ``jax.jit``
+    when they are constants)."""
+    total, d, end, jumps = _window(guideway, vehicle)
+    if not is_concrete((total, d, end, jumps)):
         raise ValueError("the fast engine needs concrete span lengths and contact offsets (they fix the step plan); "
                          "close over the guideway and vehicle geometry instead of tracing it")
-    return float(total), np.asarray(d, float), veh
+    return float(total), np.asarray(d, float), float(end), np.asarray(jumps, float)
 
 
 def _uniform_step(total, d, dx, tol=1e-9):
@@ -133,20 +147,19 @@ def _uniform_step(total, d, dx, tol=1e-9):
     return None
 
 
-def _crossing_nodes(unit, dx):
+def _crossing_nodes(guideway, vehicle, end, jumps, dx):
     """Step nodes from 0 to the crossing length with every contact entry and exit a
     node; each stretch between them cut into ``ceil(length/dx)`` equal steps.
 
     Arguments:
-        unit: the :class:`~maglev_jax.model.coupling.CoupledSystem` at unit speed.
+        guideway, vehicle: the system.
+        end: crossing length (m).
+        jumps: front-contact positions of every contact entry and exit (m).
         dx: largest step (m).
 
     Returns:
         ``(x, on)``: the nodes ``(K + 1,)`` and the on-beam mask per step ``(K, n_c)``.
     """
-    with jax.ensure_compile_time_eval():
-        end = float(unit.crossing_time())
-        jumps = np.asarray(unit.jump_times(), float)
     cuts = np.unique(np.clip(np.concatenate([[0.0, end], jumps]), 0.0, end))
     keep = np.concatenate([[True], np.diff(cuts) > 1e-9 * max(end, 1.0)])
     cuts = cuts[keep]
@@ -156,8 +169,7 @@ def _crossing_nodes(unit, dx):
         n = max(1, int(math.ceil((b - a) / dx * (1 - 1e-12))))
         nodes.append(a + (b - a) * np.arange(1, n + 1) / n)
     x = np.concatenate(nodes)
-    with jax.ensure_compile_time_eval():
-        on = np.asarray(unit.on_guideway(0.5 * (x[:-1] + x[1:])[:, None]))
+    on = np.asarray(_on_beam(guideway, vehicle, 0.5 * (x[:-1] + x[1:])[:, None]))
     return x, on
 
 
@@ -200,16 +212,14 @@ def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: f
     """
     check_positive("engine.dx", dx)
     check_positive("simulation.tail_s", tail_s, allow_zero=True)
-    total, d, veh = _geometry(guideway, vehicle)
+    total, d, end, jumps = _geometry(guideway, vehicle)
     h_u = None if uniform is False else _uniform_step(total, d, dx)
     if uniform and h_u is None:
         raise ValueError("step_plan: the guideway length and contact offsets have no common step <= dx "
                          f"(dx = {dx:g} m); use uniform=None or False")
     if h_u is not None:
         dx = h_u
-    with jax.ensure_compile_time_eval():
-        unit = CoupledSystem(guideway, veh, 1.0)  # at unit speed its times are front-contact positions (m)
-    x, on = _crossing_nodes(unit, dx)
+    x, on = _crossing_nodes(guideway, vehicle, end, jumps, dx)
     if tail_s > 0:
         if max_speed is None:
             raise ValueError("step_plan: pass max_speed when tail_s > 0 (it sets the tail's step count)")
@@ -225,6 +235,11 @@ def step_plan(guideway, vehicle, dx: float, *, tail_s: float = 0.5, max_speed: f
         x = h_u * np.round(x / h_u)  # exact multiples of h
     return StepPlan(x=x, on=on, n_tail=n_tail, offsets=d, total_length=total,
                     max_speed=None if max_speed is None else float(max_speed), uniform_h=h_u)
+
+
+@concrete_program
+def _wavenumbers(guideway):
+    return guideway.wavenumbers()
 
 
 def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA, method: str = "gl6", *,
@@ -260,7 +275,7 @@ def default_dx(guideway, speed, irregularity=None, theta: float = _DEFAULT_THETA
     if w_max is None:
         raise ValueError("default_dx needs a concrete guideway; pass dx or a step plan")
     if method in TABLEAUS and TABLEAUS[method].implicit and w_max > 0:
-        k_max = float(np.max(np.asarray(guideway.wavenumbers(), float)))
+        k_max = float(np.max(np.asarray(_wavenumbers(guideway), float)))
         dx = 2 * np.pi / k_max / A_STABLE_STEPS_PER_WAVELENGTH
     else:
         dx = float(speed) * theta / w_max if w_max > 0 else float(speed) * 1e-3
