@@ -62,7 +62,7 @@ from .studies.optimize import (  # noqa: E402
 )
 from .model.profiles import ProfileGenerator, realization_key, realization_keys  # noqa: E402
 from .studies.montecarlo import MonteCarloResult, run_metrics, run_study  # noqa: E402
-from .studies.sweep import speed_sweep  # noqa: E402
+from .studies.sweep import speed_sweep, speed_sweeps  # noqa: E402
 from .model.spectra import FilterPSD, GermanPSD, PowerLaw, make_psd  # noqa: E402
 from .outputs.metrics import peak_abs, peaks_g, ride_index, ride_metrics, rms  # noqa: E402
 from .model.presets import (  # noqa: E402
@@ -98,7 +98,7 @@ from ._version import __version__  # noqa: E402, F401
 
 __all__ = [
     "AbstractGuideway", "AbstractLevitation", "AbstractVehicle", "LinearPrimary", "NonlinearVehicleError",
-    "speed_sweep", "ride_metrics", "presets",
+    "speed_sweep", "speed_sweeps", "ride_metrics", "presets",
     "comfort",
     "Config", "CosineSum", "CoupledSystem", "DEFAULTS", "FilterPSD", "G", "GermanPSD", "HermiteProfile",
     "Irregularity", "LinearProfile", "MaglevCar", "ModalBeam", "MonteCarloResult", "MovingForces", "PowerLaw",

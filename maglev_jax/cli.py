@@ -38,7 +38,7 @@ from .studies.montecarlo import run_study
 from .studies.distributed import check_processes, initialize, is_leader, process_count, run_on_leader
 from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
 from .studies.engines import pick_engine
-from .studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweep, sweep_table
+from .studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweeps, sweep_table
 from .validation.bench import print_table, run_benchmark
 
 
@@ -312,8 +312,8 @@ def _short_list(items, n=10):
 
 
 def _sweep_guideways(configs, speeds, args) -> dict:
-    """``speed_sweep`` of every span count, one after the other (two sweeps run at
-    once in threads hung XLA's CPU runtime).
+    """The sweep of every span count (:func:`~maglev_jax.studies.sweep.speed_sweeps`:
+    their programs compiled at once, the sweeps run one after the other).
 
     Returns:
         ``{n_spans: result}`` in the order of ``configs``.
@@ -321,19 +321,18 @@ def _sweep_guideways(configs, speeds, args) -> dict:
     Raises:
         InputError: bad input found by a sweep.
     """
-    results = {}
-    for n, c in configs.items():
-        g, v = c.build()
-        identity = {"parameters": json.loads(json.dumps(c.data))}
-        try:
+    cases = {}
+    try:
+        for n, c in configs.items():
+            g, v = c.build()
             engine = pick_engine(v, args.engine, SWEEP_ENGINES, "diffrax")
-            chunk = args.chunk_size if args.chunk_size is not None or engine == "fast" else 8
-            results[n] = speed_sweep(g, v, speeds, tail_s=c.tail_s, solver=c.solver(max(speeds)), chunk_size=chunk,
-                                     out_dir=args.out, resume=args.resume, identity=identity,
-                                     prefix=f"sweep_{n}span", engine=engine)
-        except ValueError as e:
-            raise InputError(str(e)) from None
-    return results
+            cases[n] = {"guideway": g, "vehicle": v, "tail_s": c.tail_s, "solver": c.solver(max(speeds)),
+                        "chunk_size": args.chunk_size if args.chunk_size is not None or engine == "fast" else 8,
+                        "identity": {"parameters": json.loads(json.dumps(c.data))}, "prefix": f"sweep_{n}span",
+                        "engine": engine}
+        return speed_sweeps(cases, speeds, out_dir=args.out, resume=args.resume)
+    except ValueError as e:
+        raise InputError(str(e)) from None
 
 
 def cmd_sweep(args) -> int:
@@ -355,7 +354,7 @@ def cmd_sweep(args) -> int:
     for n in spans:
         try:
             c = cfg.with_overrides(guideway__n_spans=n)
-            for v in speeds:
+            for v in sorted({min(speeds), max(speeds)}):  # the speed's check is a range: its ends decide
                 c.with_overrides(simulation__speed=v)
         except (ValueError, TypeError) as e:
             raise InputError(str(e)) from None

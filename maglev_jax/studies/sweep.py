@@ -12,8 +12,9 @@ metrics are NaN, never a number that looks right.
 
 from __future__ import annotations
 
-import functools
+import concurrent.futures
 import math
+import os
 
 import jax
 import jax.numpy as jnp
@@ -29,11 +30,11 @@ from .store import ChunkStore, pad_to
 from ..outputs.metrics import peak_abs
 from ..solvers.adaptive import SolverConfig, simulate
 from ..model.vehicle import G, assemble
-from ..solvers.fast import build_maps, default_dx, lapack_threads, run_maps, step_plan
+from ..solvers.fast import build_maps, default_dx, fast_jit, lapack_threads, run_maps, step_plan
 from ..outputs.levitation import levitation_metrics
 
 # parse_speeds is re-exported from .speeds
-__all__ = ["speed_sweep", "parse_speeds", "sweep_table", "fast_plan", "ENGINES"]
+__all__ = ["speed_sweep", "speed_sweeps", "parse_speeds", "sweep_table", "fast_plan", "ENGINES"]
 
 _FIELDS = ("max_deflection_m", "static_deflection_m", "car_body_accel_peak_g", "success")
 _MAGNET_FIELDS = ("air_gap_min_m", "current_peak_a", "contact", "contact_time_s")
@@ -57,7 +58,7 @@ def _batch(guideway, vehicle, speeds, tail_s, probes, irregularity, solver):
     return jax.vmap(one)(speeds)
 
 
-@functools.partial(jax.jit, static_argnames=("plan", "tail_s", "method"))
+@fast_jit(static_argnames=("plan", "tail_s", "method"))
 def _fast_batch(guideway, vehicle, speeds, probes, irregularity, plan, tail_s, method):
     """The fast engine over ``speeds``: one step plan in position shared by every speed
     (:func:`~maglev_jax.solvers.fast.step_plan` up to the fastest) and one compiled
@@ -109,22 +110,107 @@ def fast_plan(guideway, vehicle, speeds, tail_s, irregularity=None, dx=None, met
                      tail_dx=max(d0, dx))
 
 
-def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver, fast=None):
-    """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed);
-    ``fast = (plan, method)`` for the fast engine."""
+def _chunk_args(guideway, vehicle, speeds, size, tail_s, probes, irregularity, fast):
+    """The arguments of one fast chunk's program (the speeds padded to ``size``)."""
     pad = pad_to(speeds, size)
     probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
+    return (guideway, vehicle, jnp.asarray(pad), probes_a, irregularity), \
+        {"plan": fast[0], "tail_s": float(tail_s), "method": fast[1]}
+
+
+def _run_chunk(guideway, vehicle, speeds, size, tail_s, probes, irregularity, solver, fast=None, program=None):
+    """Metrics at ``speeds`` computed in one batch of ``size`` (padded with the last speed);
+    ``fast = (plan, method)`` for the fast engine, ``program`` its compiled chunk
+    program (else :func:`_fast_batch`)."""
     if fast is not None:  # the maps' small LAPACK solves with one OpenBLAS thread (solvers/fast/threads.py)
+        args, static = _chunk_args(guideway, vehicle, speeds, size, tail_s, probes, irregularity, fast)
         with lapack_threads(1):
-            out = jax.device_get(_fast_batch(guideway, vehicle, jnp.asarray(pad), probes_a, irregularity, fast[0],
-                                             float(tail_s), fast[1]))
+            out = jax.device_get(program(*args) if program is not None else _fast_batch(*args, **static))
     else:
-        out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad), jnp.asarray(float(tail_s)), probes_a,
-                                    irregularity, solver))
+        probes_a = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
+        out = jax.device_get(_batch(guideway, vehicle, jnp.asarray(pad_to(speeds, size)), jnp.asarray(float(tail_s)),
+                                    probes_a, irregularity, solver))
     mx, st, peak, ok, pr = (np.asarray(v)[: speeds.size] for v in out[:5])
     return {"speeds": speeds, "max_deflection_m": mx, "static_deflection_m": st,
             "car_body_accel_peak_g": peak, "success": ok, "probes": pr[0],
             **{k: np.asarray(v)[: speeds.size] for k, v in out[5].items()}}
+
+
+class _Sweep:
+    """One prepared sweep: its inputs checked, its engine and step plan chosen, its
+    chunk store opened (what :func:`speed_sweep` does before computing)."""
+
+    def __init__(self, guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver=None, irregularity=None,
+                 chunk_size=None, out_dir=None, resume=False, identity=None, prefix="sweep", max_chunks=None,
+                 engine=None, dx=None, method="gl6"):
+        if engine is None and solver is not None:
+            engine = "diffrax"  # a solver given is a solver asked for
+        solver = SolverConfig() if solver is None else solver
+        speeds = check_speeds(speeds)
+        check_positive("tail_s", tail_s, allow_zero=True)
+        n_v = speeds.size
+        size = n_v if chunk_size is None else min(check_int("chunk_size", chunk_size, 1), n_v)
+        if max_chunks is not None:
+            max_chunks = check_int("max_chunks", max_chunks, 0)
+        # the checks of simulate, on concrete values, before anything is traced
+        _check_types(guideway, vehicle, irregularity, solver)
+        _check_inputs(float(np.max(speeds)), tail_s, probes, guideway)
+        check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s,
+                         irregularity=irregularity, stacklevel=3)
+        self.engine = pick_engine(vehicle, engine, ENGINES, "diffrax")
+        self.fast = None
+        if self.engine == "fast":
+            self.fast = (fast_plan(guideway, vehicle, speeds, tail_s, irregularity, dx, method), method)
+        ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size,
+                 **({"engine": "fast", "method": method, "dx_m": float(np.max(np.diff(self.fast[0].x)))}
+                    if self.fast else {}),
+                 **(identity or {})}
+        self.store = ChunkStore(out_dir, ident, meta_file=f"{prefix}_progress.json", resume=resume, what="sweep",
+                                differ="parameters, speeds or chunk size differ",
+                                header={"metadata": run_metadata(command="speed_sweep")} if out_dir is not None
+                                else None)
+        self.system = (guideway, vehicle)
+        self.speeds, self.size, self.tail_s, self.probes = speeds, size, tail_s, probes
+        self.irregularity, self.solver, self.prefix, self.max_chunks = irregularity, solver, prefix, max_chunks
+
+    def _chunks(self):
+        for k, r0 in enumerate(range(0, self.speeds.size, self.size)):
+            yield self.speeds[r0:r0 + self.size], f"{self.prefix}_c{k:04d}"
+
+    def cost(self) -> int:
+        """Steps of the fast sweep (speeds × plan steps; 0 on the adaptive engine)."""
+        return 0 if self.fast is None else int(self.speeds.size * self.fast[0].n_steps)
+
+    def lowered(self):
+        """The fast chunk program lowered for this sweep's shapes, or ``None`` (the
+        adaptive engine, or every chunk already on disk)."""
+        if self.fast is None or all(self.store.load(name) is not None for _, name in self._chunks()):
+            return None
+        part, _ = next(self._chunks())
+        args, static = _chunk_args(*self.system, part, self.size, self.tail_s, self.probes, self.irregularity,
+                                   self.fast)
+        return _fast_batch.lower(*args, **static)
+
+    def run(self, program=None):
+        """Compute (or load) every chunk; ``program``: the compiled fast chunk program."""
+        guideway, vehicle = self.system
+        chunks, n_done = [], 0
+        for part, name in self._chunks():
+            res = self.store.load(name)
+            if res is not None:
+                if not np.array_equal(res["speeds"], part):
+                    raise ValueError(f"chunk file {str(self.store.path(name))!r} holds other speeds; "
+                                     "choose another directory")
+            elif self.max_chunks is None or n_done < self.max_chunks:
+                res = _run_chunk(guideway, vehicle, part, self.size, self.tail_s, self.probes, self.irregularity,
+                                 self.solver, self.fast, program)
+                n_done += 1
+                self.store.save(name, res)
+            chunks.append((part, res))
+        out = _assemble(chunks, guideway, n_done)
+        out["engine"] = self.engine
+        out["chunk_size"] = self.size
+        return out
 
 
 def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: SolverConfig | None = None,
@@ -173,49 +259,52 @@ def speed_sweep(guideway, vehicle, speeds, *, tail_s=0.5, probes=None, solver: S
     Warns:
         ResolutionWarning: at the fastest speed (see :mod:`maglev_jax.solvers.resolution`).
     """
-    if engine is None and solver is not None:
-        engine = "diffrax"  # a solver given is a solver asked for
-    solver = SolverConfig() if solver is None else solver
-    speeds = check_speeds(speeds)
-    check_positive("tail_s", tail_s, allow_zero=True)
-    n_v = speeds.size
-    size = n_v if chunk_size is None else min(check_int("chunk_size", chunk_size, 1), n_v)
-    if max_chunks is not None:
-        max_chunks = check_int("max_chunks", max_chunks, 0)
-    # the checks of simulate, on concrete values, before anything is traced
-    _check_types(guideway, vehicle, irregularity, solver)
-    _check_inputs(float(np.max(speeds)), tail_s, probes, guideway)
-    check_resolution(guideway, vehicle, float(np.max(speeds)), solver=solver, tail_s=tail_s,
-                     irregularity=irregularity, stacklevel=2)
+    return _Sweep(guideway, vehicle, speeds, tail_s=tail_s, probes=probes, solver=solver, irregularity=irregularity,
+                  chunk_size=chunk_size, out_dir=out_dir, resume=resume, identity=identity, prefix=prefix,
+                  max_chunks=max_chunks, engine=engine, dx=dx, method=method).run()
 
-    engine = pick_engine(vehicle, engine, ENGINES, "diffrax")
-    fast = None
-    if engine == "fast":
-        fast = (fast_plan(guideway, vehicle, speeds, tail_s, irregularity, dx, method), method)
-    starts = list(range(0, n_v, size))
-    ident = {"format": FORMAT_VERSION, "speeds_m_s": [float(v) for v in speeds], "chunk_size": size,
-             **({"engine": "fast", "method": method, "dx_m": float(np.max(np.diff(fast[0].x)))} if fast else {}),
-             **(identity or {})}
-    store = ChunkStore(out_dir, ident, meta_file=f"{prefix}_progress.json", resume=resume, what="sweep",
-                       differ="parameters, speeds or chunk size differ",
-                       header={"metadata": run_metadata(command="speed_sweep")} if out_dir is not None else None)
-    chunks, n_done = [], 0
-    for k, r0 in enumerate(starts):
-        part = speeds[r0:r0 + size]
-        name = f"{prefix}_c{k:04d}"
-        res = store.load(name)
-        if res is not None:
-            if not np.array_equal(res["speeds"], part):
-                raise ValueError(f"chunk file {str(store.path(name))!r} holds other speeds; choose another directory")
-        elif max_chunks is None or n_done < max_chunks:
-            res = _run_chunk(guideway, vehicle, part, size, tail_s, probes, irregularity, solver, fast)
-            n_done += 1
-            store.save(name, res)
-        chunks.append((part, res))
-    out = _assemble(chunks, guideway, n_done)
-    out["engine"] = engine
-    out["chunk_size"] = size
-    return out
+
+def speed_sweeps(cases: dict, speeds, **common) -> dict:
+    """:func:`speed_sweep` of several systems (span counts, vehicles) over the same
+    speeds, their fast-engine programs compiled while the next case is prepared.
+
+    Every case is checked and planned first. Then, the most steps first, each
+    case's program is traced and compiled in a background thread (XLA releases
+    Python while it compiles), so that a compilation overlaps the tracing of the
+    next case and the run of the previous one. The sweeps themselves run one after
+    the other (two runs at once are not used: see docs/dev/log.md, entry 20). The
+    results equal those of :func:`speed_sweep` per case.
+
+    Arguments:
+        cases: ``{name: dict}``, each dict the ``guideway``, ``vehicle`` and any
+            keyword arguments of :func:`speed_sweep` for that case.
+        speeds: the speeds (m/s) of every case.
+        **common: keyword arguments of :func:`speed_sweep` shared by the cases
+            (a case's own entries take precedence).
+
+    Returns:
+        ``{name: result}`` in the order of ``cases``, each as :func:`speed_sweep`'s.
+
+    Raises:
+        ValueError, TypeError: as :func:`speed_sweep`; every case is checked
+            before any case runs.
+    """
+    sweeps = {}
+    for name, case in cases.items():
+        kw = {**common, **case}
+        g, v = kw.pop("guideway"), kw.pop("vehicle")
+        sweeps[name] = _Sweep(g, v, speeds, **kw)
+    # the longest first: its compilation overlaps the tracing of the others, theirs its run
+    order = sorted(sweeps, key=lambda name: -sweeps[name].cost())
+    programs, results = {}, {}
+    with concurrent.futures.ThreadPoolExecutor(max(1, min(len(cases), os.cpu_count() or 1))) as pool:
+        for name in order:
+            lowered = sweeps[name].lowered()
+            if lowered is not None:
+                programs[name] = pool.submit(lowered.compile)
+        for name in order:
+            results[name] = sweeps[name].run(programs[name].result() if name in programs else None)
+    return {name: results[name] for name in cases}
 
 
 ENGINES = ("fast", "diffrax")

@@ -10,7 +10,7 @@ import pytest
 import maglev_jax as mj
 from maglev_jax.cli import main
 from maglev_jax.model.levitation import NonlinearVehicleError
-from maglev_jax.studies.sweep import fast_plan, speed_sweep
+from maglev_jax.studies.sweep import fast_plan, speed_sweep, speed_sweeps
 
 SPEEDS = [30.0, 90.0, 150.0]
 TIGHT = mj.SolverConfig(rtol=1e-10, atol=1e-14, n_save=20001)
@@ -62,6 +62,22 @@ def test_equal_plans_share_one_compiled_program(paper_pair):
     again = speed_sweep(g, car, SPEEDS, tail_s=0.5)
     assert _fast_batch._cache_size() == n
     np.testing.assert_array_equal(again["daf"], paper_pair[0]["daf"])
+
+
+def test_sweeps_compiled_together_equal_single_sweeps(paper_pair):
+    """Several systems swept by :func:`speed_sweeps` (their programs compiled in
+    parallel threads, run one after the other) give each system's
+    :func:`speed_sweep` bit for bit, a case's own arguments over the shared ones."""
+    car = mj.paper_car()
+    g1 = mj.paper_guideway(1, 6)
+    both = speed_sweeps({"one": {"guideway": g1, "vehicle": car, "tail_s": 0.2},
+                         "two": {"guideway": mj.paper_guideway(2, 6), "vehicle": car}}, SPEEDS, tail_s=0.5)
+    assert list(both) == ["one", "two"]
+    single = speed_sweep(g1, car, SPEEDS, tail_s=0.2)
+    for k in ("max_deflection_m", "daf", "car_body_accel_peak_g", "static_deflection_m"):
+        np.testing.assert_array_equal(both["one"][k], single[k])
+        np.testing.assert_array_equal(both["two"][k], paper_pair[0][k])
+    assert both["one"]["engine"] == both["two"]["engine"] == "fast"
 
 
 def test_default_engine_rule():

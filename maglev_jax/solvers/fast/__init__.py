@@ -60,9 +60,11 @@ Modules:
 * :mod:`.scan`: the scan of (2) and the accumulated metrics;
 * :mod:`.run`: the runs (:func:`run_fast`, :func:`run_maps`, :func:`run_batch`,
   :func:`run_smooth`);
-* :mod:`.threads`: the LAPACK threads of the map build (:func:`lapack_threads`).
+* :mod:`.threads`: the LAPACK threads of the map build (:func:`lapack_threads`);
+* :mod:`.compiler`: the XLA options of the engine's programs (:func:`fast_jit`).
 """
 
+from .compiler import CPU_OPTIONS, compiler_options, fast_jit
 from .blocks import MAP_BUDGET_BYTES, MAX_MAP_BYTES, block_plan
 from .maps import MapBuilder, StepMaps, build_maps
 from .plan import A_STABLE_STEPS_PER_WAVELENGTH, StepPlan, default_dx, linear_vehicle, step_plan
@@ -73,4 +75,4 @@ from .threads import lapack_threads
 __all__ = ["StepPlan", "StepMaps", "MapBuilder", "Tableau", "step_plan", "default_dx", "linear_vehicle", "build_maps",
            "run_maps", "run_batch", "run_smooth", "run_fast", "RK4", "RK6", "GL6", "TABLEAUS", "STABLE_THETA",
            "FAST_METRICS", "MAX_MAP_BYTES", "MAP_BUDGET_BYTES", "block_plan", "lapack_threads",
-           "A_STABLE_STEPS_PER_WAVELENGTH", "_rk_map", "_hermite_max"]
+           "A_STABLE_STEPS_PER_WAVELENGTH", "_rk_map", "_hermite_max", "CPU_OPTIONS", "compiler_options", "fast_jit"]
