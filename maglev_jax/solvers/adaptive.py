@@ -19,7 +19,6 @@ boundaries.
 
 from __future__ import annotations
 
-import diffrax
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -41,9 +40,11 @@ def _integrate_segments(sys, bounds, ts, solver):
     Returns:
         ``(states at ts, segment index of each ts, accepted steps)``.
     """
+    import diffrax  # here, not at import: a study on the fast engine never loads it
+
     n_seg = bounds.shape[0] - 1
     term = diffrax.ODETerm(sys.vector_field)
-    method = SOLVERS[solver.method]()
+    method = getattr(diffrax, SOLVERS[solver.method])()
     if solver.dt is None:
         controller = diffrax.PIDController(rtol=solver.rtol, atol=solver.atol, dtmax=solver.dtmax)
         dt0 = None

@@ -6,14 +6,15 @@
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 
 from .._checks import check_int, check_positive, check_range
 
 __all__ = ["SOLVERS", "SolverConfig", "SolverError", "failure_message"]
 
-SOLVERS = {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}
+SOLVERS = {"tsit5": "Tsit5", "dopri5": "Dopri5", "dopri8": "Dopri8"}
+"""The adaptive methods: their names and diffrax's classes (imported where a run is
+built: a command on the fast engine does not load diffrax)."""
 
 
 class SolverConfig(eqx.Module):

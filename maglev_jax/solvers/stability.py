@@ -28,7 +28,6 @@ the time-domain check of the eigenvalue analysis.
 
 from __future__ import annotations
 
-import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -212,6 +211,8 @@ def simulate_standing(guideway, vehicle, position=None, duration=10.0, *, pertur
     Raises:
         SolverError: the integration failed.
     """
+    import diffrax  # here, not at import (see solvers/adaptive.py)
+
     check_positive("duration", duration)
     position = default_position(guideway, vehicle) if position is None else position
     check_position(guideway, position)
