@@ -48,6 +48,10 @@ sums of the ride index and a second measure with a vmapped projected Adam, and
 Modules, one concept each:
 
 * :mod:`~maglev_jax.studies.optimize.design`: the design variables and their box;
+* :mod:`~maglev_jax.studies.optimize.ems_design`: the levitation co-design's variables
+  (controller gains with the secondary suspension) and their box;
+* :mod:`~maglev_jax.studies.optimize.constraints`: the co-design's smooth constraints
+  (growth rate along the guideway, air gap, coil current), upper bounds of the true ones;
 * :mod:`~maglev_jax.studies.optimize.engine`: the engines of the objective, the fast
   engine's step plan and profiles;
 * :mod:`~maglev_jax.studies.optimize.objective`: the ride objective, its batched
