@@ -15,7 +15,7 @@ import numpy as np
 from ...model.presets import TABLE4_BOUNDS
 from ...model.vehicle import Suspension
 
-__all__ = ["SUSPENSION_PARAMETERS", "DESIGNS", "SuspensionDesign"]
+__all__ = ["SUSPENSION_PARAMETERS", "DESIGNS", "BoxLayout", "SuspensionDesign"]
 
 SUSPENSION_PARAMETERS = ("kp", "cp", "ks", "cs")
 """Names of the four suspension parameters of a frame, in design-vector order."""
@@ -23,7 +23,51 @@ SUSPENSION_PARAMETERS = ("kp", "cp", "ks", "cs")
 DESIGNS = ("paper", "per-frame")
 
 
-class SuspensionDesign(eqx.Module):
+class BoxLayout:
+    """The layout of a design vector over a box, shared by the designs: for each name
+    of ``names`` one value (every frame alike) or ``n_frames`` values (``per_frame``),
+    and its bounds ``bounds`` per name (attributes of the design)."""
+
+    @property
+    def width(self) -> int:
+        """Variables per name: ``n_frames`` or 1."""
+        return self.n_frames if self.per_frame else 1
+
+    @property
+    def n_variables(self) -> int:
+        return len(self.names) * self.width
+
+    def lower(self) -> np.ndarray:
+        return np.repeat([b[0] for b in self.bounds], self.width).astype(float)
+
+    def upper(self) -> np.ndarray:
+        return np.repeat([b[1] for b in self.bounds], self.width).astype(float)
+
+    def labels(self) -> list[str]:
+        """One label per variable, e.g. ``"kp"`` or ``"kp[3]"`` (frame 3)."""
+        if not self.per_frame:
+            return list(self.names)
+        return [f"{n}[{i + 1}]" for n in self.names for i in range(self.n_frames)]
+
+    def _vector(self, per_frame_values, hint: str) -> np.ndarray:
+        """The design vector from ``{name: values per frame}`` (concrete).
+
+        Raises:
+            ValueError: if a free parameter differs between frames while
+                ``per_frame`` is false (``hint`` names the remedy).
+        """
+        out = []
+        for n in self.names:
+            v = np.asarray(per_frame_values[n], float)
+            if not self.per_frame:
+                if not np.allclose(v, v[0], rtol=1e-12, atol=0.0):
+                    raise ValueError(f"{n} differs between frames; {hint}")
+                v = v[:1]
+            out.append(v)
+        return np.concatenate(out)
+
+
+class SuspensionDesign(BoxLayout, eqx.Module):
     """Which suspension parameters are free, and their box; static configuration.
 
     The design vector ``x`` lists, for each name of ``names`` in order, one value
@@ -61,27 +105,6 @@ class SuspensionDesign(eqx.Module):
         self.n_frames = int(n_frames)
         self.bounds = tuple(bnds)
 
-    @property
-    def width(self) -> int:
-        """Variables per name: ``n_frames`` or 1."""
-        return self.n_frames if self.per_frame else 1
-
-    @property
-    def n_variables(self) -> int:
-        return len(self.names) * self.width
-
-    def lower(self) -> np.ndarray:
-        return np.repeat([b[0] for b in self.bounds], self.width).astype(float)
-
-    def upper(self) -> np.ndarray:
-        return np.repeat([b[1] for b in self.bounds], self.width).astype(float)
-
-    def labels(self) -> list[str]:
-        """One label per variable, e.g. ``"kp"`` or ``"kp[3]"`` (frame 3)."""
-        if not self.per_frame:
-            return list(self.names)
-        return [f"{n}[{i + 1}]" for n in self.names for i in range(self.n_frames)]
-
     def vector(self, suspension: Suspension) -> np.ndarray:
         """The design vector of ``suspension`` (concrete values).
 
@@ -90,15 +113,7 @@ class SuspensionDesign(eqx.Module):
                 ``per_frame`` is false.
         """
         per = dict(zip(SUSPENSION_PARAMETERS, suspension.per_frame(self.n_frames)))
-        out = []
-        for n in self.names:
-            v = np.asarray(per[n], float)
-            if not self.per_frame:
-                if not np.allclose(v, v[0], rtol=1e-12, atol=0.0):
-                    raise ValueError(f"suspension.{n} differs between frames; use design='per-frame'")
-                v = v[:1]
-            out.append(v)
-        return np.concatenate(out)
+        return self._vector({n: per[n] for n in self.names}, "use design='per-frame'")
 
     def suspension(self, x, base: Suspension) -> Suspension:
         """``base`` with the free parameters taken from the design vector ``x``

@@ -23,6 +23,7 @@ import numpy as np
 from ...model.ems import EMSLevitation
 from ...model.presets import TABLE4_BOUNDS
 from ...model.vehicle import MaglevCar
+from .design import BoxLayout
 
 __all__ = ["EMS_PARAMETERS", "GAIN_SPAN", "EMSDesign"]
 
@@ -43,7 +44,7 @@ def _values(vehicle: MaglevCar, name: str, n_frames: int) -> np.ndarray:
     return np.asarray(per[name], float)
 
 
-class EMSDesign(eqx.Module):
+class EMSDesign(BoxLayout, eqx.Module):
     """Which controller gains and suspension parameters are free, and their box
     (static configuration).
 
@@ -127,27 +128,6 @@ class EMSDesign(eqx.Module):
                              f"[{lo[k]:.6g}, {hi[k]:.6g}]")
         return design
 
-    @property
-    def width(self) -> int:
-        """Variables per name: ``n_frames`` or 1."""
-        return self.n_frames if self.per_frame else 1
-
-    @property
-    def n_variables(self) -> int:
-        return len(self.names) * self.width
-
-    def lower(self) -> np.ndarray:
-        return np.repeat([b[0] for b in self.bounds], self.width).astype(float)
-
-    def upper(self) -> np.ndarray:
-        return np.repeat([b[1] for b in self.bounds], self.width).astype(float)
-
-    def labels(self) -> list[str]:
-        """One label per variable, e.g. ``"gap_gain"`` or ``"ks[3]"`` (frame 3)."""
-        if not self.per_frame:
-            return list(self.names)
-        return [f"{n}[{i + 1}]" for n in self.names for i in range(self.n_frames)]
-
     def vector(self, vehicle: MaglevCar) -> np.ndarray:
         """The design vector of ``vehicle`` (concrete values).
 
@@ -155,15 +135,7 @@ class EMSDesign(eqx.Module):
             ValueError: a free parameter that differs between frames while
                 ``per_frame`` is false.
         """
-        out = []
-        for n in self.names:
-            v = _values(vehicle, n, self.n_frames)
-            if not self.per_frame:
-                if not np.allclose(v, v[0], rtol=1e-12, atol=0.0):
-                    raise ValueError(f"{n} differs between frames; use a per-frame design")
-                v = v[:1]
-            out.append(v)
-        return np.concatenate(out)
+        return self._vector({n: _values(vehicle, n, self.n_frames) for n in self.names}, "use a per-frame design")
 
     def vehicle(self, x, base: MaglevCar) -> MaglevCar:
         """``base`` with the free parameters taken from ``x`` (traceable: ``x`` may be
