@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.optimize
 
 from .fe import fe_modes
 
@@ -34,6 +33,8 @@ def two_span_symmetric_roots(n: int) -> np.ndarray:
         (3.9266, 7.0686, 10.2102, ...).
     """
     n = int(n)
+
+    import scipy.optimize  # on first use: the command line's start-up does not need it
 
     # sin(x) - cos(x) tanh(x) has the same roots as tan - tanh but no poles;
     # the k-th root lies in [k pi, k pi + pi/2].

@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from .coupled import RightHandSide, guideway_model, irregularity_function
 from .vehicle import vehicle_model
@@ -238,6 +237,7 @@ def stability_reference(config, position, rigid=False, beam_method="auto", eleme
     scale = _state_scales(rhs, law)
     z_eq, res = _equilibrium(f, rhs, scale)
     J = _fd_jacobian(f, z_eq, scale)
+    import scipy.linalg  # on first use: the command line's start-up does not need it
     lam = scipy.linalg.eigvals(J)
     lam = lam[np.argsort(-lam.real, kind="stable")]
     top = lam[0]

@@ -8,7 +8,6 @@ exact static deflection under point loads.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 __all__ = ["element_matrices", "fe_modes", "fe_frequencies"]
 
@@ -63,6 +62,7 @@ def fe_modes(span_lengths, EI, m, n_modes, elements_per_span):
     # frequencies are then obtained to full relative precision (the direct
     # problem K v = omega^2 M v loses accuracy as the mesh is refined).
     nfree = len(free)
+    import scipy.linalg  # on first use: the command line's start-up does not need it
     mu, vec = scipy.linalg.eigh(M[np.ix_(free, free)], K[np.ix_(free, free)],
                                 subset_by_index=[nfree - n_modes, nfree - 1])
     mu = mu[::-1]

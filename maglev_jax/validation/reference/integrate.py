@@ -14,7 +14,6 @@ from __future__ import annotations
 from typing import Callable, Optional
 
 import numpy as np
-import scipy.integrate
 
 from .coupled import GuidewayModel, RightHandSide, guideway_model, irregularity_function
 from .ems import levitation_law
@@ -70,6 +69,8 @@ def _segment_bounds(d, V, Ltot, t_final, flexible):
 
 def _integrate_segments(gwm: GuidewayModel, vm, law, V, convective, irr, bounds, t_eval, solver):
     """Integrate segment after segment; states and right-hand-side extras at ``t_eval``."""
+    import scipy.integrate  # on first use: the command line's start-up does not need it
+
     method, rtol, atol = solver
     d = vm["d"]
     ncon = len(d)

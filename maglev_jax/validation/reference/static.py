@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg
 
 from .fe import element_matrices
 
@@ -69,6 +68,7 @@ def static_deflection_reference(span_lengths, EI, loads, positions, x) -> np.nda
                 ab[3 - off, d] = 0.0
         ab[3, d] = 1.0
         f[d] = 0.0
+    import scipy.linalg  # on first use: the command line's start-up does not need it
     u = scipy.linalg.solveh_banded(ab, f)
     out = np.zeros(xf.shape)
     xi = _nearest(nodes, xf[on_x])
