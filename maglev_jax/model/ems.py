@@ -30,7 +30,8 @@ gap-rate feedback and an ideal loop the law is the paper's linear primary with
 runs report it (:func:`~maglev_jax.outputs.response.contact_events`); the force is
 evaluated at ``max(δ, δ_floor)``, ``δ_floor = max(δ_min, δ₀/20)``, so that a run
 through a contact stays finite (its histories after the contact time are not
-physical), never a silent NaN.
+physical), never a silent NaN. The fixed-step engine stops a run at its first contact
+(:meth:`EMSLevitation.in_contact`; :func:`~maglev_jax.solvers.fast.nonlinear.run_fixed_step`).
 """
 
 from __future__ import annotations
@@ -177,6 +178,10 @@ class EMSLevitation(AbstractLevitation):
     def gap(self, gap_variation):
         """Absolute gap ``δ = δ₀ + e`` (m)."""
         return self.nominal_gap + gap_variation
+
+    def in_contact(self, gap_variation):
+        """``δ₀ + e ≤ δ_min`` per frame: the magnet touches the guideway."""
+        return self.gap(gap_variation) <= self.gap_min
 
     def inductance(self, gap):
         """``L_e(δ) = 2 C_e / δ`` (H) at absolute gap ``δ``."""

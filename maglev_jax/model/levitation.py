@@ -93,6 +93,13 @@ class AbstractLevitation(eqx.Module):
         arguments are those of :meth:`force`. A law without states returns ``state``."""
         return state
 
+    def in_contact(self, gap):
+        """Whether each contact touches the guideway at air-gap variation ``gap``
+        (m, ``(n_c,)``): never for a law without a physical gap (the default); an
+        electromagnet at or below its ``gap_min``. The fixed-step engine stops a run
+        at the first contact (:func:`~maglev_jax.solvers.fast.nonlinear.run_fixed_step`)."""
+        return jnp.zeros(jnp.shape(gap), bool)
+
     def bind(self, weights):
         """The law for contacts of static loads ``weights`` (N, ``(n_c,)``), called
         when the vehicle is assembled; a law that does not need them returns itself."""

@@ -1,7 +1,9 @@
 """The fixed-step engine for any levitation law (solvers/fast/nonlinear.py): against the
 adaptive solver, against the linear engine, and its order of convergence."""
 
+import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -23,6 +25,14 @@ def _ems_car(current_gain=65.0):
 
 PROFILE = CosineSum(amplitudes=np.array([1.5e-3, 4e-4]), wavenumbers=np.array([2 * np.pi / 30.0, 2 * np.pi / 4.0]),
                     phases=np.array([0.3, 1.1]))
+
+
+def eqx_replace(car, **fields):
+    """``car`` with fields of its levitation law replaced."""
+    law = car.levitation
+    for name, value in fields.items():
+        law = eqx.tree_at(lambda m, name=name: getattr(m, name), law, jnp.asarray(value, float))
+    return eqx.tree_at(lambda c: c.levitation, car, law)
 
 
 def _aligned_runs(g, car, V):
@@ -104,3 +114,40 @@ def test_fixed_step_refuses_a_step_beyond_its_stability():
     plan = fixed_step_plan(g, car, 100.0, tail_s=0.0, dx=1.5)
     with pytest.raises(ValueError, match="ω_max Δt"):
         run_fixed_step(g, car, 100.0, plan=plan, tail_s=0.0)
+
+
+def test_a_contact_stops_the_run_and_holds_its_state():
+    """A threshold of 8.1 mm is crossed 0.02 s into the run over the 1.5 mm profile: before the
+    step that ends at or under it the run equals the run without a threshold (to the last
+    bit; inside that step the force is held at the threshold, so its end gap differs by 4e-9 m),
+    from there every history holds its value at that instant (the vehicle stays at its
+    contact), the run is a success and its derivatives stay finite. A defect that
+    kept integrating past the contact, or let a held state leak NaN into values or
+    gradients, fails here."""
+    g = mj.paper_guideway(n_modes=6)
+    V = 120.0
+    free = _ems_car()
+    touch = eqx_replace(free, gap_min=0.0081)
+    plan = fixed_step_plan(g, free, V, tail_s=0.2, wavelength_min=4.0)
+    run = jax.jit(lambda car: run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.2))
+    rf, rt = run(free), run(touch)
+    gap_f = np.asarray(rf.levitation["gap"])
+    k = int(np.argmax(np.any(gap_f <= 0.0081, axis=1)))  # the first saved instant in contact
+    assert 0 < k < gap_f.shape[0] - 10, "the case must touch mid-run"
+    assert bool(rt.success) and np.all(np.isfinite(np.asarray(rt.Ydd)))
+    for name in ("air_gap", "car_body_accel", "frame_accel", "deflection", "contact_x"):
+        a, b = np.asarray(getattr(rf, name)), np.asarray(getattr(rt, name))
+        np.testing.assert_array_equal(b[:k], a[:k], err_msg=name)
+        np.testing.assert_array_equal(b[k:], np.broadcast_to(b[k], b[k:].shape), err_msg=name)
+    np.testing.assert_array_equal(np.asarray(rt.t), np.asarray(rf.t))
+    np.testing.assert_allclose(np.asarray(rt.air_gap)[k], gap_f[k] - 0.010, atol=1e-8)
+    gap_t = np.asarray(rt.levitation["gap"])
+    assert np.min(gap_t) == np.min(gap_t[k]) and np.min(gap_t[k]) <= 0.0081
+
+    def low(kp):
+        car = eqx_replace(touch, gap_gain=kp)
+        return jnp.min(run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.2).levitation["gap"])
+
+    kp = float(touch.levitation.gap_gain)
+    d = jax.grad(low)(kp)
+    assert np.isfinite(float(d)) and float(d) != 0.0

@@ -118,7 +118,20 @@ def run_fixed_step(guideway, vehicle, speed, irregularity=None, *, plan: StepPla
 
     Returns:
         :class:`~maglev_jax.outputs.response.Response` at every step end (``K' + 1``
-        instants from ``t = 0``); ``success`` is ``False`` for a non-finite state.
+        instants from ``t = 0``). ``success`` is ``False`` when a step gave a non-finite
+        state: the run keeps its last finite state from there on, so its histories stay
+        finite and the failure is reported, not hidden in NaN.
+
+    **Contact.** At the first step end where the levitation law reports a contact
+    (:meth:`~maglev_jax.model.levitation.AbstractLevitation.in_contact`: an
+    electromagnet's gap at or below ``gap_min``), the run stops: the state is held at
+    that step end for the rest of the plan. A contact is where the model ends (the
+    magnet strikes the guideway); past it an explicit step of the coil equation with
+    the gap held at its floor runs away (docs/ems.md). The contact and its time are
+    read from the held gap (:func:`~maglev_jax.outputs.levitation.levitation_metrics`);
+    the run is not a failure. Past the contact the histories are those of the held
+    state (constant), not physics: a stopped run's metrics are only good for saying
+    that, and when, it touched.
     """
     check_positive("simulation.speed", speed)
     _check_step(guideway, plan, speed, tail_s)
@@ -133,23 +146,46 @@ def run_fixed_step(guideway, vehicle, speed, irregularity=None, *, plan: StepPla
     def field(x, s, r, on_k):
         return sys.vector_field_at(x - d, s, on_k, (r[:, 0], r[:, 1]))
 
-    def step(s, inp):
-        xn, dt, r, on_k = inp
-        r = jnp.moveaxis(r, 1, 0)  # (3 nodes, nc, 2)
-        add = lambda a, b, c: jax.tree_util.tree_map(lambda u, v: u + c * v, a, b)  # noqa: E731
-        k1 = field(xn[0], s, r[0], on_k)
-        k2 = field(xn[1], add(s, k1, 0.5 * dt), r[1], on_k)
-        k3 = field(xn[1], add(s, k2, 0.5 * dt), r[1], on_k)
-        k4 = field(xn[2], add(s, k3, dt), r[2], on_k)
-        s1 = jax.tree_util.tree_map(lambda y, a, b, c, e: y + dt / 6.0 * (a + 2.0 * b + 2.0 * c + e),
-                                    s, k1, k2, k3, k4)
-        return s1, s1
-
+    law = sys.vehicle.levitation
+    select = lambda c, a, b: jax.tree_util.tree_map(lambda u, v: jnp.where(c, u, v), a, b)  # noqa: E731
     s0 = sys.initial_state()
-    _, S = jax.lax.scan(step, s0, (lay.xnodes, lay.dts, R, on))
+
+    def step(carry, inp):
+        s, src, stopped, failed = carry
+        k, xn, dt, r, on_k = inp
+        r = jnp.moveaxis(r, 1, 0)  # (3 nodes, nc, 2)
+        # a stopped run steps from the equilibrium instead (and discards it), so that
+        # neither its values nor its derivatives see a state past the contact
+        s_in = select(stopped, s0, s)
+        add = lambda a, b, c: jax.tree_util.tree_map(lambda u, v: u + c * v, a, b)  # noqa: E731
+        k1 = field(xn[0], s_in, r[0], on_k)
+        k2 = field(xn[1], add(s_in, k1, 0.5 * dt), r[1], on_k)
+        k3 = field(xn[1], add(s_in, k2, 0.5 * dt), r[1], on_k)
+        k4 = field(xn[2], add(s_in, k3, dt), r[2], on_k)
+        s1 = jax.tree_util.tree_map(lambda y, a, b, c, e: y + dt / 6.0 * (a + 2.0 * b + 2.0 * c + e),
+                                    s_in, k1, k2, k3, k4)
+        ok = jnp.all(jnp.stack([jnp.all(jnp.isfinite(y)) for y in jax.tree_util.tree_leaves(s1)]))
+        keep = stopped | ~ok
+        s_next = select(keep, s, s1)
+        src = jnp.where(keep, src, k + 1)  # the saved instant whose state the run holds
+        if sys.vehicle.has_dofs:
+            _, y, _, h, _ = sys.kinematics_at(xn[2] - d, s1, on_k, (r[2][:, 0], r[2][:, 1]))
+            e = s1[2][np.asarray(sys.vehicle.contact_dof)] - y - h
+            touch = ~keep & jnp.any(law.in_contact(e))
+        else:
+            touch = jnp.asarray(False)
+        failed = failed | (~stopped & ~ok)
+        return (s_next, src, keep | touch, failed), (s_next, src)
+
+    n_k = lay.dts.shape[0]
+    carry0 = (s0, jnp.asarray(0), jnp.asarray(False), jnp.asarray(False))
+    (_, _, _, failed), (S, src) = jax.lax.scan(step, carry0, (jnp.arange(n_k), lay.xnodes, lay.dts, R, on))
     states = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), s0, S)
     ts = jnp.concatenate([jnp.zeros(1), jnp.cumsum(lay.dts)])
     on_t = jnp.concatenate([on[:1], on])
     prof = (jnp.concatenate([R[:1, :, 0, 0], R[:, :, -1, 0]]), jnp.concatenate([R[:1, :, 0, 1], R[:, :, -1, 1]]))
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(y)) for y in jax.tree_util.tree_leaves(states)]))
-    return response_from_states(sys, ts, states, on_t, probes, jnp.asarray(lay.dts.shape[0]), finite, profile=prof)
+    # a held state is evaluated where it was reached: the vehicle stays at its contact
+    held = jnp.concatenate([jnp.zeros(1, int), src])
+    r = response_from_states(sys, ts[held], states, on_t[held], probes, jnp.asarray(n_k), ~failed,
+                             profile=(prof[0][held], prof[1][held]))
+    return eqx.tree_at(lambda o: o.t, r, ts)
