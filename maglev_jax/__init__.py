@@ -48,6 +48,9 @@ from .model.irregularity import (  # noqa: E402
     spectral_profile,
 )
 from .studies.optimize import (  # noqa: E402
+    CoDesignProblem,
+    CoDesignResult,
+    EMSDesign,
     OptimizationResult,
     RideObjective,
     SuspensionDesign,
@@ -59,6 +62,7 @@ from .studies.optimize import (  # noqa: E402
     rough_objective,
     sensitivities,
     smooth_objective,
+    solve_codesign,
 )
 from .model.profiles import ProfileGenerator, realization_key, realization_keys  # noqa: E402
 from .studies.montecarlo import MonteCarloResult, run_metrics, run_study  # noqa: E402
@@ -114,6 +118,7 @@ __all__ = [
     "yang_yau_case",
     "OptimizationResult", "RideObjective", "SuspensionDesign", "minimize_box", "optimization_table_md",
     "optimize_suspension", "pareto_front", "ride_objective", "rough_objective", "sensitivities", "smooth_objective",
+    "CoDesignProblem", "CoDesignResult", "EMSDesign", "solve_codesign",
     "EMSLevitation", "equivalent_gains", "equivalent_linear", "li2015_case", "beam_energy_balance",
     "levitation_summary", "Stability", "fit_growth", "simulate_standing", "stability", "stability_along",
     "stability_boundary",

@@ -353,3 +353,60 @@ def _save(fig, path):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def plot_codesign(results, histories: dict, out_dir) -> list:
+    """The levitation co-design's figures: ``codesign_history.png`` (objective and largest
+    constraint against evaluation, one line per method), ``gap_before_after.png`` and
+    ``car_body_accel_before_after.png`` (one run over the same profile at the start and
+    at the optimum), ``growth_rate_before_after.png`` (the growth rate along the guideway).
+
+    Arguments:
+        results: one or several :class:`~maglev_jax.studies.optimize.CoDesignResult`.
+        histories: :func:`~maglev_jax.studies.optimize.codesign_histories` of the first.
+        out_dir: output directory.
+
+    Returns:
+        The paths written.
+    """
+    out = Path(out_dir)
+    results = list(results) if isinstance(results, (list, tuple)) else [results]
+    paths = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for r in results:
+        n = [h["evaluation"] for h in r.history]
+        best = [np.nan if h["best_feasible"] is None else h["best_feasible"] for h in r.history]
+        axes[0].plot(n, best, label=f"{r.method}: {r.n_evaluations} evaluations, {r.wall_s:.1f} s")
+        axes[1].plot(n, [h["max_constraint"] for h in r.history], lw=0.8, label=r.method)
+    axes[0].set_ylabel("best feasible objective")
+    axes[1].set_ylabel("largest constraint g (≤ 0: feasible)")
+    axes[1].axhline(0.0, color="k", lw=0.8)
+    for ax in axes:
+        ax.set_xlabel("design evaluations")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    paths.append(_save(fig, out / "codesign_history.png"))
+    h = histories
+    t = h["t"]
+    for key, label, scale in (("gap", "air gap δ (mm)", 1e3), ("car_body_accel", "car-body acceleration (m/s²)", 1.0)):
+        fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
+        for which, style in (("initial", "-"), ("final", "--")):
+            y = np.asarray(h[f"{key}_{which}"]) * scale
+            y = y.reshape(y.shape[0], -1)
+            for k in range(y.shape[1]):
+                ax.plot(t, y[:, k], style, lw=0.8, label=f"{which}" + (f", {k + 1}" if y.shape[1] > 1 else ""))
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=2)
+        paths.append(_save(fig, out / f"{key}_before_after.png"))
+    fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    ax.plot(h["positions"], h["growth_initial"], label="initial")
+    ax.plot(h["positions"], h["growth_final"], "--", label="optimum")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("front-frame position (m)")
+    ax.set_ylabel("growth rate max Re λ (1/s)")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    paths.append(_save(fig, out / "growth_rate_before_after.png"))
+    return paths

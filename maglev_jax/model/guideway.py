@@ -41,37 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._checks import check_int, check_positive, check_range
-
-
-def _bracketed_root(f, a: float, b: float) -> float:
-    """The root of ``f`` in ``[a, b]`` (``f(a)`` and ``f(b)`` of opposite signs) by
-    bisection down to adjacent floating-point numbers: the one of the two with the
-    smaller ``|f|`` (at most 1100 halvings; some 60 on the beam's brackets).
-
-    A bracketing root finder of its own, so that building a guideway needs no SciPy
-    (whose optimisation package costs 0.3–0.4 s of every command's start-up).
-    """
-    a, b = float(a), float(b)
-    fa, fb = float(f(a)), float(f(b))
-    if fa == 0.0:
-        return a
-    if fb == 0.0:
-        return b
-    if fa * fb > 0.0:
-        raise ValueError(f"no sign change of the function on [{a}, {b}]")
-    for _ in range(1100):
-        m = 0.5 * (a + b)
-        if m <= a or m >= b:
-            break
-        fm = float(f(m))
-        if fm == 0.0:
-            return m
-        if (fm < 0.0) == (fa < 0.0):
-            a, fa = m, fm
-        else:
-            b, fb = m, fm
-    return a if abs(fa) <= abs(fb) else b
-
+from ._roots import bracketed_root
 
 __all__ = [
     "AbstractGuideway",
@@ -108,7 +78,7 @@ def two_span_symmetric_roots(n: int) -> tuple[float, ...]:
     for j in range(1, n + 1):
         a, b = j * np.pi + 1e-9, j * np.pi + np.pi / 2 - 1e-9
         # sin cosh - cos sinh grows like e^u; use tan - tanh, continuous on (jπ, jπ+π/2)
-        r = _bracketed_root(g, a, b)
+        r = bracketed_root(g, a, b)
         assert abs(f(r)) / np.cosh(r) < 1e-10
         roots.append(float(r))
     return tuple(roots)
@@ -203,7 +173,7 @@ def _multi_span_table(ratios: tuple[float, ...], n_modes: int):
             if d[k] == 0.0:
                 roots.append(float(grid[k]))
             elif d[k + 1] != 0.0:
-                roots.append(_bracketed_root(f, grid[k], grid[k + 1]))
+                roots.append(bracketed_root(f, grid[k], grid[k + 1]))
         lo = grid[-1]
     coefs, masses = [], []
     for mu in roots:

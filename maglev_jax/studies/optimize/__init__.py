@@ -52,6 +52,10 @@ Modules, one concept each:
   (controller gains with the secondary suspension) and their box;
 * :mod:`~maglev_jax.studies.optimize.constraints`: the co-design's smooth constraints
   (growth rate along the guideway, air gap, coil current), upper bounds of the true ones;
+* :mod:`~maglev_jax.studies.optimize.codesign`: the co-design problem on the fixed-step
+  engine (:class:`CoDesignProblem`);
+* :mod:`~maglev_jax.studies.optimize.codesign_search`: :func:`solve_codesign`, the
+  augmented Lagrangian with exact gradients and the pattern search on an exact penalty;
 * :mod:`~maglev_jax.studies.optimize.engine`: the engines of the objective, the fast
   engine's step plan and profiles;
 * :mod:`~maglev_jax.studies.optimize.objective`: the ride objective, its batched
@@ -67,7 +71,10 @@ Modules, one concept each:
 """
 
 from .box import minimize_box
+from .codesign import CODESIGN_METRICS, CoDesignProblem
+from .codesign_search import CODESIGN_METHODS, CoDesignResult, codesign_config, codesign_histories, solve_codesign
 from .design import DESIGNS, SUSPENSION_PARAMETERS, SuspensionDesign
+from .ems_design import EMS_PARAMETERS, EMSDesign
 from .driver import METHODS, optimize_suspension
 from .engine import ENGINES, FastEngine, build_fast_engine, fast_profiles
 from .objective import (
@@ -124,4 +131,13 @@ __all__ = [
     "FastEngine",
     "build_fast_engine",
     "fast_profiles",
+    "EMS_PARAMETERS",
+    "EMSDesign",
+    "CODESIGN_METRICS",
+    "CODESIGN_METHODS",
+    "CoDesignProblem",
+    "CoDesignResult",
+    "solve_codesign",
+    "codesign_config",
+    "codesign_histories",
 ]

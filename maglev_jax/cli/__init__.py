@@ -18,28 +18,29 @@ import time
 import warnings
 from pathlib import Path
 
-from .model.profiles import realization_key
-from .studies.speeds import parse_speeds
-from .solvers.options import SolverError
-from ._version import __version__
-from .io.compile_cache import enable_compilation_cache
-from .io.config import load_config
-from .io.files import atomic_savez, atomic_write_json, atomic_write_text, dumps_json, prepare_out_dir, run_metadata
-from .io.stability_report import parse_positions, stability_rows, stability_table
-from .io.plots import plot_before_after, plot_optimization_history, plot_response, plot_sweep
-from .io.summary import probe_names, save_response, simulation_summary
-from .model.presets import TABLE3_DAF
-from .outputs.levitation import levitation_summary
-from .paper.reproduce import reproduce
-from .solvers.adaptive import ensure_success, simulate
-from .solvers.resolution import ResolutionWarning, check_resolution
-from .solvers.stability import check_position, default_position
-from .studies.montecarlo import run_study
-from .studies.distributed import check_processes, initialize, is_leader, process_count, run_on_leader
-from .studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
-from .studies.engines import pick_engine
-from .studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweeps, sweep_table
-from .validation.bench import print_table, run_benchmark
+from ..model.profiles import realization_key
+from ..studies.speeds import parse_speeds
+from ..solvers.options import SolverError
+from .._version import __version__
+from ..io.compile_cache import enable_compilation_cache
+from ..io.config import load_config
+from ..io.files import atomic_savez, atomic_write_json, atomic_write_text, dumps_json, prepare_out_dir, run_metadata
+from ..io.stability_report import parse_positions, stability_rows, stability_table
+from ..io.plots import plot_before_after, plot_optimization_history, plot_response, plot_sweep
+from ..io.summary import probe_names, save_response, simulation_summary
+from ..model.presets import TABLE3_DAF
+from ..outputs.levitation import levitation_summary
+from ..paper.reproduce import reproduce
+from ..solvers.adaptive import ensure_success, simulate
+from ..solvers.resolution import ResolutionWarning, check_resolution
+from ..solvers.stability import check_position, default_position
+from ..studies.montecarlo import run_study
+from ..studies.distributed import check_processes, initialize, is_leader, process_count, run_on_leader
+from ..studies.optimize import optimization_table_md, optimize_suspension, resimulate, response_reductions
+from ..studies.engines import pick_engine
+from ..studies.sweep import ENGINES as SWEEP_ENGINES, speed_sweeps, sweep_table
+from ..validation.bench import print_table, run_benchmark
+from .arguments import InputError, add_codesign_arguments
 
 
 class _Parser(argparse.ArgumentParser):
@@ -47,10 +48,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):  # noqa: D401 - argparse API
         self.exit(2, f"maglev-jax: error: {message}\n")
-
-
-class InputError(Exception):
-    """Bad user input: reported in one line with exit code 2."""
 
 
 def _add_common(p):
@@ -123,8 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tail-s", type=float, default=None, metavar="S",
                    help="free-vibration tail of the objective's window in s (default simulation.tail_s; "
                         "0: the crossing alone)")
-    p.add_argument("--design", choices=("paper", "per-frame"), default="paper",
-                   help="four parameters shared by all frames, or four per frame (default paper)")
+    add_codesign_arguments(p)
     p.add_argument("--max-iterations", type=int, default=None, metavar="N", help="iteration budget")
     p.add_argument("--engine", choices=("fast", "diffrax"), default=None,
                    help="fast: the step maps of each design built once, the K profiles run as one batch (default "
@@ -419,6 +415,11 @@ def cmd_optimize(args) -> int:
         raise InputError(f"--max-iterations must be an integer >= 1, got {args.max_iterations}")
     if args.tail_s is not None and not (args.tail_s >= 0 and args.tail_s < float("inf")):
         raise InputError(f"--tail-s must be a finite number of seconds >= 0, got {args.tail_s}")
+    if args.design == "ems":
+        from .codesign import optimize_ems  # the levitation co-design's command
+
+        _prepare_out(args)
+        return optimize_ems(cfg, args)
     if args.objective == "rough" and cfg.psd() is None:
         raise InputError("--objective rough needs roughness.model other than 'smooth' in the parameter file")
     if cfg.data["vehicle"]["type"] != "maglev-car":
@@ -589,6 +590,3 @@ def main(argv=None) -> int:
         print(f"maglev-jax: error: cannot write{where}: {e.strerror or e}", file=sys.stderr)
         return 1
 
-
-if __name__ == "__main__":
-    sys.exit(main())

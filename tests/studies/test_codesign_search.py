@@ -1,0 +1,73 @@
+"""Solving the levitation co-design: the augmented Lagrangian with exact gradients and
+the pattern search on the exact penalty, on MODEL.md section 8's reference unit, which
+is unstable on its beam at k_I = 65 V/A (+0.2258 1/s): both must return a design that
+is stable with the required margin, feasible in every constraint, better than the
+start, and the two optima must agree."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import maglev_jax as mj
+from maglev_jax.io.config import Config, load_config
+from maglev_jax.model.spectra import make_psd
+from maglev_jax.solvers.stability import stability_along
+from maglev_jax.studies.optimize import CoDesignProblem, EMSDesign, codesign_config, solve_codesign
+
+
+@pytest.fixture(scope="module")
+def li_problem():
+    g, car, _ = mj.li2015_case(65.0)
+    d = EMSDesign.for_vehicle(car)
+    return CoDesignProblem(g, car, d, make_psd(A=1e-8), speeds=(30.0,), n_profiles=2, tail_s=0.1)
+
+
+@pytest.fixture(scope="module")
+def li_results(li_problem):
+    return {m: solve_codesign(li_problem, method=m) for m in ("gradient", "pattern")}
+
+
+def test_unstable_reference_unit_becomes_stable_with_its_margin(li_problem, li_results):
+    """The start is unstable (growth constraint > 0: the unit's +0.2258 1/s at 14.4 m lies
+    inside the checked positions' range); each optimum is feasible in every smooth
+    constraint, and the growth rates recomputed independently at 41 positions along the
+    beam are below −σ_min (a defect that returned the last iterate, or the penalised
+    rather than the feasible point, fails here)."""
+    for m, r in li_results.items():
+        assert r.constraints_initial["growth"] > 0.0, m
+        assert r.feasible and all(v <= 0.0 for v in r.constraints_final.values()), (m, r.constraints_final)
+        car = li_problem.design.vehicle(jnp.asarray(r.x), li_problem.vehicle)
+        xs = np.linspace(li_problem.positions[0], li_problem.positions[-1], 41)
+        rates = np.asarray(stability_along(li_problem.guideway, car, jnp.asarray(xs)).growth_rate)
+        assert np.max(rates) <= -li_problem.sigma_min + 0.02, (m, np.max(rates))
+        assert r.objective_final < r.objective_initial, m
+
+
+def test_gradient_and_pattern_search_agree(li_results):
+    """The two methods' optimal objectives within 1 % of each other (a wrong gradient, a
+    wrong multiplier update or a penalty too weak to hold the constraint shows here)."""
+    a, b = li_results["gradient"].objective_final, li_results["pattern"].objective_final
+    assert abs(a - b) <= 0.01 * min(a, b), (a, b)
+
+
+def test_optimum_is_written_as_a_parameter_file_that_reads_back(tmp_path):
+    """``codesign_config``: the gains as [levitation] values and ks, cs per frame; the file's
+    car has exactly the design vector; gains that differ between frames are refused."""
+    cfg = Config.from_dict({"levitation": {"type": "ems", "current_gain": 65.0}})
+    g, car = cfg.build()
+    d = EMSDesign.for_vehicle(car)
+
+    class _P:  # what codesign_config reads of a problem
+        design, vehicle = d, car
+
+    x = d.vector(car) * np.array([0.8, 1.2, 2.0, 0.9, 1.1])
+    (tmp_path / "p.toml").write_text(codesign_config(cfg, _P, x).to_toml())
+    back = load_config(tmp_path / "p.toml")
+    np.testing.assert_allclose(d.vector(back.build()[1]), x, rtol=1e-12)
+    pf = EMSDesign.for_vehicle(car, ("gap_gain",), per_frame=True)
+
+    class _Q:
+        design, vehicle = pf, car
+
+    with pytest.raises(ValueError, match="differs between frames"):
+        codesign_config(cfg, _Q, np.array([1e4, 1.1e4, 1e4, 1e4]))
