@@ -12,7 +12,8 @@ import maglev_jax as mj
 from maglev_jax.io.config import Config, load_config
 from maglev_jax.model.spectra import make_psd
 from maglev_jax.solvers.stability import stability_along
-from maglev_jax.studies.optimize import CoDesignProblem, EMSDesign, codesign_config, solve_codesign
+from maglev_jax.studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_front,
+                                         codesign_sensitivities, solve_codesign)
 
 
 @pytest.fixture(scope="module")
@@ -71,3 +72,32 @@ def test_optimum_is_written_as_a_parameter_file_that_reads_back(tmp_path):
 
     with pytest.raises(ValueError, match="differs between frames"):
         codesign_config(cfg, _Q, np.array([1e4, 1.1e4, 1e4, 1e4]))
+
+
+def test_front_of_comfort_against_margin_and_sensitivities(li_problem, li_results):
+    """A larger required margin costs comfort: the optimum's objective does not fall as
+    σ_min grows (0.25 → 1.0 1/s, the 0.5 optimum between them) and each optimum's growth
+    rates respect its own margin. The sensitivities' gradient equals central differences
+    of the problem's compiled terms (1e-4), and at the gradient optimum the gap's
+    multiplier is positive and the inactive constraints' zero (complementarity)."""
+    front = codesign_front(li_problem, [0.25, 1.0], method="pattern")
+    f = [p["objective"] for p in front]
+    mid = li_results["pattern"].objective_final
+    assert all(p["feasible"] for p in front)
+    assert f[0] <= mid * (1 + 1e-3) and mid <= f[1] * (1 + 1e-3), (f, mid)
+    for p in front:
+        assert p["growth_max"] <= -p["sigma_min"] + 0.02, p
+    r = li_results["gradient"]
+    sens = codesign_sensitivities(li_problem, r.x, r)
+    x = np.asarray(r.x)
+    for k in (0, 3):
+        h = 1e-5 * x[k]
+        e = np.zeros_like(x)
+        e[k] = h
+        fd = (float(li_problem.terms(x + e)["objective"]) - float(li_problem.terms(x - e)["objective"])) / (2 * h)
+        np.testing.assert_allclose(sens["d_objective"][k], fd, rtol=1e-4)
+    lam = sens["multipliers"]
+    for name, g in sens["constraints"].items():
+        if g < -0.05:
+            assert lam[name] == 0.0, (name, g, lam[name])
+    assert lam["gap"] > 0.0 or lam["growth"] > 0.0

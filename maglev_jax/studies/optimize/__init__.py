@@ -56,6 +56,8 @@ Modules, one concept each:
   engine (:class:`CoDesignProblem`);
 * :mod:`~maglev_jax.studies.optimize.codesign_search`: :func:`solve_codesign`, the
   augmented Lagrangian with exact gradients and the pattern search on an exact penalty;
+* :mod:`~maglev_jax.studies.optimize.codesign_study`: the front of comfort against the
+  stability margin and the sensitivities of a co-design optimum;
 * :mod:`~maglev_jax.studies.optimize.engine`: the engines of the objective, the fast
   engine's step plan and profiles;
 * :mod:`~maglev_jax.studies.optimize.objective`: the ride objective, its batched
@@ -73,6 +75,7 @@ Modules, one concept each:
 from .box import minimize_box
 from .codesign import CODESIGN_METRICS, CoDesignProblem
 from .codesign_search import CODESIGN_METHODS, CoDesignResult, codesign_config, codesign_histories, solve_codesign
+from .codesign_study import codesign_front, codesign_sensitivities
 from .design import DESIGNS, SUSPENSION_PARAMETERS, SuspensionDesign
 from .ems_design import EMS_PARAMETERS, EMSDesign
 from .driver import METHODS, optimize_suspension
@@ -140,4 +143,6 @@ __all__ = [
     "solve_codesign",
     "codesign_config",
     "codesign_histories",
+    "codesign_front",
+    "codesign_sensitivities",
 ]

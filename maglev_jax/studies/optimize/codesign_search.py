@@ -145,7 +145,8 @@ class _Record:
                              "feasible": ok, "best_feasible": None if self.best is None else self.best[0]})
 
 
-def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient", margin: float = 1e-3,
+def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient", sigma_min: float | None = None,
+                   margin: float = 1e-3,
                    max_outer: int = 8, max_inner: int = 25, mu0: float = 10.0, rho: float = 100.0,
                    mesh_tolerance: float = 1e-6, max_evaluations: int | None = None, max_polls: int | None = None,
                    callback=None) -> CoDesignResult:
@@ -156,6 +157,9 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
         x0: start design (physical units; inside the box).
         method: ``"gradient"`` (augmented Lagrangian) or ``"pattern"`` (GPS on the
             exact penalty); module docstring.
+        sigma_min: the stability margin asked (1/s; default the problem's): the growth
+            constraint is shifted by the difference, so one problem (one compilation)
+            serves a front of margins (:func:`~maglev_jax.studies.optimize.codesign_study.codesign_front`).
         margin: slack ``m`` asked of every constraint (``g_j + m ≤ 0``).
         max_outer, max_inner, mu0: outer iterations, inner iterations per outer one and
             the first penalty parameter of the augmented Lagrangian.
@@ -188,9 +192,13 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
     rec = _Record(design.labels())
     n_g = len(problem.constraint_names)
 
-    def scaled(u, f0):
-        terms = problem._terms(to_x(u))
-        return terms["objective"] / f0, terms["constraints"] + margin, terms
+    progs = _programs(problem)
+    delta = np.zeros(n_g)
+    if sigma_min is not None:
+        if not (float(sigma_min) >= 0.0 and np.isfinite(float(sigma_min))):
+            raise ValueError(f"sigma_min must be a finite number >= 0 (1/s), got {sigma_min}")
+        delta[list(problem.constraint_names).index("growth")] = float(sigma_min) - problem.sigma_min
+    shift = (jnp.asarray(delta), float(margin))
 
     def start(terms):
         f0 = float(terms["objective"])
@@ -201,9 +209,9 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
 
     if method == "gradient":
         t0, f0, wall0, message, n_outer, n_iter, lam = _augmented_lagrangian(
-            scaled, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback)
+            progs["vg"], shift, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback)
     else:
-        t0, f0, wall0, message, n_iter = _penalty_pattern(scaled, start, rec, u0, rho, mesh_tolerance,
+        t0, f0, wall0, message, n_iter = _penalty_pattern(progs["one"], shift, start, rec, u0, rho, mesh_tolerance,
                                                           max_evaluations, max_polls, callback)
         n_outer, lam = 1, None
     n_eval = len(rec.history)
@@ -231,26 +239,46 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
         total_s=time.perf_counter() - t_start, history=rec.history, message=message)
 
 
-def _augmented_lagrangian(scaled, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback):
-    """The gradient method of :func:`solve_codesign` (module docstring)."""
-    def merit(u, lam, mu, f0):
-        F, g, terms = scaled(u, f0)
+def _programs(problem: CoDesignProblem) -> dict:
+    """The compiled programs of the searches on ``problem``, made once per problem:
+    ``one(u, f0, delta, m) -> (F, g + m, terms)`` and ``vg``, the value and gradient in
+    ``u`` of the augmented Lagrangian ``(u, λ, μ, f0, delta, m) -> ((L, terms), ∂L/∂u)``
+    (``delta`` shifts the constraints, ``terms`` holds the shifted ones)."""
+    cached = getattr(problem, "_search_programs", None)
+    if cached is not None:
+        return cached
+    to_x, _ = _map(problem)
+
+    def scaled(u, f0, delta, m):
+        terms = problem._terms(to_x(u))
+        terms = {**terms, "constraints": terms["constraints"] + delta}
+        return terms["objective"] / f0, terms["constraints"] + m, terms
+
+    def merit(u, lam, mu, f0, delta, m):
+        F, g, terms = scaled(u, f0, delta, m)
         return F + jnp.sum(jnp.square(jnp.maximum(0.0, lam + mu * g)) - lam * lam) / (2.0 * mu), terms
 
-    vg = jax.jit(jax.value_and_grad(merit, has_aux=True))
+    progs = {"one": jax.jit(scaled), "vg": jax.jit(jax.value_and_grad(merit, has_aux=True))}
+    problem._search_programs = progs
+    return progs
+
+
+def _augmented_lagrangian(vg, shift, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback):
+    """The gradient method of :func:`solve_codesign` (module docstring)."""
     lam, mu = np.zeros(n_g), float(mu0)
     u, n_iter, message = u0, 0, ""
     viol_prev, F_prev = np.inf, np.inf
 
     def call(p):
-        (val, terms), grad = jax.device_get(vg(jnp.asarray(p), jnp.asarray(lam), jnp.asarray(mu), jnp.asarray(f0)))
+        (val, terms), grad = jax.device_get(vg(jnp.asarray(p), jnp.asarray(lam), jnp.asarray(mu), jnp.asarray(f0),
+                                               *shift))
         rec.add(p, terms)
         if callback:
             callback(rec.history[-1])
         return val, grad
 
     f0 = 1.0
-    (_, t0), _ = jax.device_get(vg(jnp.asarray(u0), jnp.asarray(lam), jnp.asarray(mu), jnp.asarray(f0)))
+    (_, t0), _ = jax.device_get(vg(jnp.asarray(u0), jnp.asarray(lam), jnp.asarray(mu), jnp.asarray(f0), *shift))
     f0 = start(t0)  # compiled; the start point's terms
     call(u)
     wall0 = time.perf_counter()
@@ -272,14 +300,13 @@ def _augmented_lagrangian(scaled, start, rec, u0, n_g, margin, max_outer, max_in
     return t0, f0, wall0, message, n_outer, n_iter, lam
 
 
-def _penalty_pattern(scaled, start, rec, u0, rho, mesh_tolerance, max_evaluations, max_polls, callback):
+def _penalty_pattern(one, shift, start, rec, u0, rho, mesh_tolerance, max_evaluations, max_polls, callback):
     """The pattern search of :func:`solve_codesign` on the exact penalty (module docstring)."""
-    one = jax.jit(scaled)
-    t0 = jax.device_get(one(jnp.asarray(u0), 1.0))[2]
+    t0 = jax.device_get(one(jnp.asarray(u0), 1.0, *shift))[2]
     f0 = start(t0)
 
     def penalty(p):
-        F, g, terms = jax.device_get(one(jnp.asarray(p), f0))
+        F, g, terms = jax.device_get(one(jnp.asarray(p), f0, *shift))
         rec.add(p, terms)
         if callback:
             callback(rec.history[-1])

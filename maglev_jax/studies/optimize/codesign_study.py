@@ -1,0 +1,83 @@
+r"""Studies around a levitation co-design optimum: the front of comfort against the
+stability margin, and the sensitivities of the optimum.
+
+* :func:`codesign_front`: the optimum for each required margin ``σ_min`` (the growth
+  rate at most ``−σ_min`` everywhere), each solve started from the previous optimum;
+  comfort is bought with margin along this curve.
+* :func:`codesign_sensitivities`: at a design, the gradient of the objective and of
+  every constraint with respect to every parameter (reverse mode through the runs and
+  the eigenvalues), as elasticities ``(x/f) ∂f/∂x``; with the multipliers of the
+  gradient method, ``∂f*/∂b_j = −λ_j f₀`` is the first-order change of the optimal
+  objective when constraint ``j`` is relaxed by ``b_j`` (``g_j ≤ b_j``).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .codesign import CoDesignProblem
+from .codesign_search import CoDesignResult, solve_codesign
+
+__all__ = ["codesign_front", "codesign_sensitivities"]
+
+
+def codesign_front(problem: CoDesignProblem, sigma_mins, *, x0=None, method: str = "gradient", **kwargs) -> list:
+    """Optimal objective against the required stability margin.
+
+    Arguments:
+        problem: the problem (its other constraints unchanged).
+        sigma_mins: the margins ``σ_min`` (1/s), solved in the order given.
+        x0: the first solve's start (default the base vehicle's design).
+        method: as :func:`~maglev_jax.studies.optimize.codesign_search.solve_codesign`.
+        **kwargs: passed to it.
+
+    Returns:
+        One dict per margin: ``sigma_min``, ``objective``, ``feasible``, ``growth_max``
+        (the largest growth rate at the problem's positions, 1/s), ``x`` and ``result``
+        (the :class:`~maglev_jax.studies.optimize.codesign_search.CoDesignResult`).
+    """
+    out, start = [], x0
+    for s in sigma_mins:
+        r = solve_codesign(problem, start, method=method, sigma_min=float(s), **kwargs)
+        out.append({"sigma_min": float(s), "objective": r.objective_final, "feasible": r.feasible,
+                    "growth_max": max(r.growth_rates_final), "x": [float(v) for v in r.x], "result": r})
+        if r.feasible:
+            start = r.x
+    return out
+
+
+def codesign_sensitivities(problem: CoDesignProblem, x, result: CoDesignResult | None = None) -> dict:
+    """Gradients and elasticities of the objective and the constraints at ``x``.
+
+    Arguments:
+        problem: the problem.
+        x: the design (physical units).
+        result: the gradient method's result at ``x``, for its multipliers (optional).
+
+    Returns:
+        ``{"names", "objective", "d_objective" (∂f/∂x), "elasticity" ((x/f) ∂f/∂x),
+        "constraints" {name: g}, "d_constraints" {name: ∂g/∂x}, "multipliers" {name: λ}
+        (or ``None``), "d_optimum_d_relaxation" {name: −λ f₀} (or ``None``)}``.
+    """
+    x = np.asarray(x, float)
+
+    def terms(v):
+        t = problem._terms(v)
+        return jnp.concatenate([t["objective"][None], t["constraints"]])
+
+    val = np.asarray(jax.device_get(jax.jit(terms)(jnp.asarray(x))))
+    jac = np.asarray(jax.device_get(jax.jit(jax.jacrev(terms))(jnp.asarray(x))))
+    names = list(problem.constraint_names)
+    f, df = float(val[0]), jac[0]
+    out = {"names": problem.design.labels(), "objective": f, "d_objective": df.tolist(),
+           "elasticity": (x * df / f).tolist(),
+           "constraints": dict(zip(names, map(float, val[1:]))),
+           "d_constraints": {n: jac[1 + k].tolist() for k, n in enumerate(names)},
+           "multipliers": None, "d_optimum_d_relaxation": None}
+    if result is not None and result.multipliers is not None:
+        lam = dict(zip(names, result.multipliers))
+        out["multipliers"] = lam
+        out["d_optimum_d_relaxation"] = {n: -v * result.objective_initial for n, v in lam.items()}
+    return out
