@@ -59,6 +59,7 @@ nav:
   - Monte Carlo studies: montecarlo.md
   - Suspension optimisation: optimisation.md
   - Electromagnetic levitation: ems.md
+  - Levitation co-design: codesign.md
   - Performance: performance.md
   - Benchmark report: benchmarks.md
   - Reliability: reliability.md
