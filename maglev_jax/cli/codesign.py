@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ..io.files import atomic_write_json, atomic_write_text, dumps_json, run_metadata
 from ..io.plots import plot_codesign
-from ..studies.optimize import (CODESIGN_METHODS, CoDesignProblem, EMSDesign, codesign_config, codesign_histories,
+from ..studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_histories,
                                 solve_codesign)
 from .arguments import InputError
 
@@ -15,7 +15,8 @@ __all__ = ["optimize_ems"]
 
 
 def optimize_ems(cfg, args) -> int:
-    """``optimize --design ems``: the levitation co-design (:func:`~maglev_jax.studies.optimize.solve_codesign`)."""
+    """``optimize --design ems``: the levitation co-design (:func:`~maglev_jax.studies.optimize.solve_codesign`;
+    ``--method gradient``: SQP with exact gradients, ``pattern``: pattern search)."""
     if not (args.sigma_min >= 0 and args.sigma_min < float("inf")):
         raise InputError(f"--sigma-min must be a finite number >= 0 (1/s), got {args.sigma_min}")
     if not 0 < args.gap_fraction < 1:
@@ -23,7 +24,7 @@ def optimize_ems(cfg, args) -> int:
     if not cfg.is_ems:
         raise InputError("--design ems needs levitation.type = 'ems' in the parameter file (a car on "
                          "electromagnets; see docs/ems.md)")
-    if args.method not in CODESIGN_METHODS:
+    if args.method not in ("gradient", "pattern"):
         raise InputError(f"--design ems takes --method gradient or pattern, got {args.method!r}")
     if cfg.psd() is None:
         raise InputError("--design ems averages over rough profiles and needs roughness.model other than 'smooth'")
@@ -37,8 +38,8 @@ def optimize_ems(cfg, args) -> int:
                                   tail_s=cfg.tail_s if args.tail_s is None else args.tail_s,
                                   sigma_min=args.sigma_min, gap_fraction=args.gap_fraction, metric=args.metric,
                                   amplitudes=cfg.data["roughness"]["amplitudes"])
-        kw = {} if args.max_iterations is None else (
-            {"max_inner": args.max_iterations} if args.method == "gradient" else {"max_polls": args.max_iterations})
+        budget = "max_iterations" if args.method == "gradient" else "max_polls"
+        kw = {} if args.max_iterations is None else {budget: args.max_iterations}
         res = solve_codesign(problem, method=args.method, **kw)
     except (ValueError, TypeError) as e:
         raise InputError(str(e)) from None

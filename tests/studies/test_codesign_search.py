@@ -1,8 +1,8 @@
-"""Solving the levitation co-design: the augmented Lagrangian with exact gradients and
-the pattern search on the exact penalty, on MODEL.md section 8's reference unit, which
-is unstable on its beam at k_I = 65 V/A (+0.2258 1/s): both must return a design that
+"""Solving the levitation co-design: SQP and the augmented Lagrangian with exact gradients,
+and the pattern search on the exact penalty, on MODEL.md section 8's reference unit, which
+is unstable on its beam at k_I = 65 V/A (+0.2258 1/s): each must return a design that
 is stable with the required margin, feasible in every constraint, better than the
-start, and the two optima must agree."""
+start, and the optima must agree."""
 
 import jax.numpy as jnp
 import numpy as np
@@ -25,7 +25,7 @@ def li_problem():
 
 @pytest.fixture(scope="module")
 def li_results(li_problem):
-    return {m: solve_codesign(li_problem, method=m) for m in ("gradient", "pattern")}
+    return {m: solve_codesign(li_problem, method=m) for m in ("gradient", "augmented-lagrangian", "pattern")}
 
 
 def test_unstable_reference_unit_becomes_stable_with_its_margin(li_problem, li_results):
@@ -45,10 +45,17 @@ def test_unstable_reference_unit_becomes_stable_with_its_margin(li_problem, li_r
 
 
 def test_gradient_and_pattern_search_agree(li_results):
-    """The two methods' optimal objectives within 1 % of each other (a wrong gradient, a
-    wrong multiplier update or a penalty too weak to hold the constraint shows here)."""
-    a, b = li_results["gradient"].objective_final, li_results["pattern"].objective_final
-    assert abs(a - b) <= 0.01 * min(a, b), (a, b)
+    """The three methods' optimal objectives within 1 % of each other and their designs
+    within 5 % per parameter (a wrong gradient, a wrong multiplier update or a penalty too
+    weak to hold the constraint shows here); at the SQP result the KKT condition holds on
+    the free variables (residual reported in its message, below 1e-5)."""
+    f = {m: r.objective_final for m, r in li_results.items()}
+    assert max(f.values()) - min(f.values()) <= 0.01 * min(f.values()), f
+    ref = np.asarray(li_results["gradient"].x)
+    for m, r in li_results.items():
+        np.testing.assert_allclose(r.x, ref, rtol=0.05, err_msg=m)
+    resid = float(li_results["gradient"].message.split("KKT residual ")[1].split()[0])
+    assert resid <= 1e-5, li_results["gradient"].message
 
 
 def test_optimum_is_written_as_a_parameter_file_that_reads_back(tmp_path):
@@ -87,7 +94,7 @@ def test_front_of_comfort_against_margin_and_sensitivities(li_problem, li_result
     assert f[0] <= mid * (1 + 1e-3) and mid <= f[1] * (1 + 1e-3), (f, mid)
     for p in front:
         assert p["growth_max"] <= -p["sigma_min"] + 0.02, p
-    r = li_results["gradient"]
+    r = li_results["augmented-lagrangian"]
     sens = codesign_sensitivities(li_problem, r.x, r)
     x = np.asarray(r.x)
     for k in (0, 3):

@@ -1,13 +1,20 @@
 r"""Solving the levitation co-design problem
-(:class:`~maglev_jax.studies.optimize.codesign.CoDesignProblem`) two ways.
+(:class:`~maglev_jax.studies.optimize.codesign.CoDesignProblem`) by exact gradients or
+by pattern search.
 
-Both search the same variables: ``u`` in ``[0, 1]^N`` with
+Every method searches the same variables: ``u`` in ``[0, 1]^N`` with
 ``x = lower · (upper/lower)^u`` (logarithmic in the box: the gains' default box spans
 a factor 16, and a step in ``u`` is then a relative change of every parameter), the
 objective scaled by its value at the start, ``F(u) = f(x)/f(x₀)``.
 
-* **Gradient** (``method="gradient"``): an augmented Lagrangian
-  (Powell–Hestenes–Rockafellar, for inequalities)
+* **Gradient** (``method="gradient"``, the default): sequential quadratic programming
+  (SciPy's SLSQP) on ``u`` with the exact Jacobian of the objective and of every
+  constraint, one compiled program giving values and Jacobian (reverse mode through the
+  fixed-step runs and the eigenvalues: one forward pass, one backward pass per output).
+  The multipliers are recovered at the result from the KKT condition on the free
+  variables (:func:`kkt_multipliers`), whose residual is reported.
+* **Augmented Lagrangian** (``method="augmented-lagrangian"``; Powell–Hestenes–Rockafellar
+  for inequalities)
 
       L(u; λ, μ) = F(u) + Σ_j [max(0, λ_j + μ (g_j(u) + m))² − λ_j²] / (2μ),
 
@@ -15,15 +22,16 @@ objective scaled by its value at the start, ``F(u) = f(x)/f(x₀)``.
   with exact gradients (reverse mode through the fixed-step runs and through the
   eigenvalues of the stability constraint); after each inner search
   ``λ ← max(0, λ + μ (g + m))``, and ``μ ← 10 μ`` when the largest violation did not
-  fall to a quarter. ``m`` (``margin``, default 1e-3) asks the search for a small
-  slack, so that its last point is strictly feasible.
+  fall to a quarter.
 * **Pattern search** (``method="pattern"``): the faithful GPS of
   :func:`~maglev_jax.studies.optimize.pattern.pattern_search` (opportunistic poll, one
   design at a time) on the exact penalty ``F(u) + ρ Σ_j max(0, g_j(u) + m)``
   (``rho``, default 100: larger than the multipliers the gradient method finds, so that
   the penalty's minimiser is the constrained one).
 
-The constraints ``g_j`` are the smooth upper bounds of
+Every method asks each constraint for a small slack ``m`` (``margin``, default 1e-3:
+``g_j + m ≤ 0``), so that its result is strictly feasible. The constraints ``g_j`` are
+the smooth upper bounds of
 :mod:`~maglev_jax.studies.optimize.constraints`, so a point with every ``g_j ≤ 0`` is
 truly feasible. Each method returns the **best feasible point it evaluated** (not its
 last iterate), with the constraint values there; ``feasible = False`` and the least
@@ -39,13 +47,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ...solvers.fast import fast_jit
 from .box import minimize_box
 from .codesign import CoDesignProblem
 from .pattern import pattern_search
 
 __all__ = ["CODESIGN_METHODS", "CoDesignResult", "solve_codesign"]
 
-CODESIGN_METHODS = ("gradient", "pattern")
+CODESIGN_METHODS = ("gradient", "augmented-lagrangian", "pattern")
 """The two solvers of :func:`solve_codesign`."""
 
 
@@ -54,7 +63,7 @@ class CoDesignResult:
     """Outcome of :func:`solve_codesign`.
 
     Attributes:
-        method: ``"gradient"`` or ``"pattern"``.
+        method: one of :data:`CODESIGN_METHODS`.
         names: the design's labels.
         x0, x: start and best feasible design (physical units).
         objective_initial, objective_final: ``f`` at ``x0`` and ``x``.
@@ -66,7 +75,8 @@ class CoDesignResult:
         n_evaluations: designs evaluated (gradient: value-and-gradient calls).
         n_iterations: inner iterations (gradient, summed) or polls (pattern).
         n_outer: outer (multiplier) iterations of the gradient method, 1 for pattern search.
-        multipliers: the final ``λ`` (gradient), ``None`` for pattern search.
+        multipliers: ``λ`` of the gradient methods (SQP: from the KKT condition at the
+            result), ``None`` for pattern search.
         wall_s: seconds of the search after its first evaluation (compilation excluded).
         total_s: seconds of the whole call (compilation included).
         history: one dict per evaluation: ``evaluation``, ``objective``, ``max_constraint``,
@@ -147,7 +157,8 @@ class _Record:
 
 def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient", sigma_min: float | None = None,
                    margin: float = 1e-3,
-                   max_outer: int = 8, max_inner: int = 25, mu0: float = 10.0, rho: float = 100.0,
+                   max_iterations: int = 100, max_outer: int = 8, max_inner: int = 25, mu0: float = 10.0,
+                   rho: float = 100.0,
                    mesh_tolerance: float = 1e-6, max_evaluations: int | None = None, max_polls: int | None = None,
                    callback=None) -> CoDesignResult:
     """Solve ``problem`` from ``x0`` (default: the base vehicle's design) by ``method``.
@@ -155,12 +166,13 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
     Arguments:
         problem: the :class:`~maglev_jax.studies.optimize.codesign.CoDesignProblem`.
         x0: start design (physical units; inside the box).
-        method: ``"gradient"`` (augmented Lagrangian) or ``"pattern"`` (GPS on the
-            exact penalty); module docstring.
+        method: ``"gradient"`` (SQP with exact gradients), ``"augmented-lagrangian"``
+            or ``"pattern"`` (GPS on the exact penalty); module docstring.
         sigma_min: the stability margin asked (1/s; default the problem's): the growth
             constraint is shifted by the difference, so one problem (one compilation)
             serves a front of margins (:func:`~maglev_jax.studies.optimize.codesign_study.codesign_front`).
         margin: slack ``m`` asked of every constraint (``g_j + m ≤ 0``).
+        max_iterations: SLSQP's iteration budget (``"gradient"``).
         max_outer, max_inner, mu0: outer iterations, inner iterations per outer one and
             the first penalty parameter of the augmented Lagrangian.
         rho: the exact penalty's weight (pattern search).
@@ -208,6 +220,9 @@ def solve_codesign(problem: CoDesignProblem, x0=None, *, method: str = "gradient
         return f0
 
     if method == "gradient":
+        t0, f0, wall0, message, n_iter, lam = _sqp(progs["vj"], shift, start, rec, u0, max_iterations, callback)
+        n_outer = 1
+    elif method == "augmented-lagrangian":
         t0, f0, wall0, message, n_outer, n_iter, lam = _augmented_lagrangian(
             progs["vg"], shift, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback)
     else:
@@ -243,7 +258,9 @@ def _programs(problem: CoDesignProblem) -> dict:
     """The compiled programs of the searches on ``problem``, made once per problem:
     ``one(u, f0, delta, m) -> (F, g + m, terms)`` and ``vg``, the value and gradient in
     ``u`` of the augmented Lagrangian ``(u, λ, μ, f0, delta, m) -> ((L, terms), ∂L/∂u)``
-    (``delta`` shifts the constraints, ``terms`` holds the shifted ones)."""
+    and ``vj``, the Jacobian of ``(F, g + m)`` in ``u`` with the values,
+    ``(u, f0, delta, m) -> (J, (v, terms))`` (``delta`` shifts the constraints,
+    ``terms`` holds the shifted ones)."""
     cached = getattr(problem, "_search_programs", None)
     if cached is not None:
         return cached
@@ -258,9 +275,83 @@ def _programs(problem: CoDesignProblem) -> dict:
         F, g, terms = scaled(u, f0, delta, m)
         return F + jnp.sum(jnp.square(jnp.maximum(0.0, lam + mu * g)) - lam * lam) / (2.0 * mu), terms
 
-    progs = {"one": jax.jit(scaled), "vg": jax.jit(jax.value_and_grad(merit, has_aux=True))}
+    def values(u, f0, delta, m):
+        F, g, terms = scaled(u, f0, delta, m)
+        v = jnp.concatenate([F[None], g])
+        return v, (v, terms)
+
+    # XLA's CPU options of the fast sweep (solvers/fast/compiler.py): the value-and-Jacobian
+    # program of the paper's EMS car (K = 8) compiled in ~10 s instead of ~25 s, its
+    # results equal to the last bit (docs/codesign.md)
+    progs = {"one": fast_jit(scaled), "vg": fast_jit(jax.value_and_grad(merit, has_aux=True)),
+             "vj": fast_jit(jax.jacrev(values, has_aux=True))}
     problem._search_programs = progs
     return progs
+
+
+def kkt_multipliers(jac, u, active, *, bound_tol=1e-9):
+    r"""Multipliers of the active constraints at ``u`` from the KKT condition on the free
+    variables, ``∇F + Σ_j λ_j ∇g_j = 0`` with ``λ ≥ 0`` (non-negative least squares), and
+    its residual ``‖∇F + Σ_j λ_j ∇g_j‖_∞`` over the free variables: near zero at a KKT
+    point (a first-order optimality check of the result).
+
+    Arguments:
+        jac: the Jacobian of ``(F, g_1 … g_m)`` in ``u``, ``(1 + m, N)``.
+        u: the point in ``[0, 1]^N`` (a variable within ``bound_tol`` of a bound is not free).
+        active: which constraints are active, ``(m,)`` booleans.
+
+    Returns:
+        ``(λ (m,), residual)``; inactive constraints get 0.
+    """
+    import scipy.optimize  # on first use
+
+    jac = np.asarray(jac, float)
+    gF, G = jac[0], jac[1:]
+    u = np.asarray(u, float)
+    free = (u > bound_tol) & (u < 1.0 - bound_tol)
+    active = np.asarray(active, bool)
+    lam = np.zeros(G.shape[0])
+    if free.any() and active.any():
+        lam[active], _ = scipy.optimize.nnls(G[active][:, free].T, -gF[free])
+    res = gF[free] + lam @ G[:, free]
+    return lam, float(np.max(np.abs(res))) if res.size else 0.0
+
+
+def _sqp(vj, shift, start, rec, u0, max_iterations, callback):
+    """The gradient method of :func:`solve_codesign`: SciPy's SLSQP on ``u`` with the exact
+    Jacobian of the objective and every constraint (module docstring)."""
+    import scipy.optimize  # on first use: the command line's start-up does not need it
+
+    cache = {}
+
+    def at(u):
+        u = np.asarray(u, float)
+        key = u.tobytes()
+        if key not in cache:
+            J, (v, terms) = jax.device_get(vj(jnp.asarray(u), f0, *shift))
+            cache[key] = (np.asarray(v, float), np.asarray(J, float))
+            rec.add(u, terms)
+            if callback:
+                callback(rec.history[-1])
+        return cache[key]
+
+    J, (v, t0) = jax.device_get(vj(jnp.asarray(u0), 1.0, *shift))  # compiles
+    f0 = start(t0)
+    v, J = np.array(v, float), np.array(J, float)
+    v[0], J[0] = v[0] / f0, J[0] / f0  # the objective's row scaled: the start is evaluated once
+    cache[np.asarray(u0, float).tobytes()] = (v, J)
+    rec.add(u0, t0)
+    if callback:
+        callback(rec.history[-1])
+    wall0 = time.perf_counter()
+    r = scipy.optimize.minimize(
+        lambda u: at(u)[0][0], u0, jac=lambda u: at(u)[1][0], method="SLSQP", bounds=[(0.0, 1.0)] * len(u0),
+        constraints=[{"type": "ineq", "fun": lambda u: -at(u)[0][1:], "jac": lambda u: -at(u)[1][1:]}],
+        options={"maxiter": int(max_iterations), "ftol": 1e-10})
+    v, J = at(r.x)
+    lam, resid = kkt_multipliers(J, r.x, np.abs(v[1:]) <= 1e-6)
+    msg = f"SLSQP: {r.message} ({r.nit} iterations; KKT residual {resid:.2g} on the free variables)"
+    return t0, f0, wall0, msg, int(r.nit), lam
 
 
 def _augmented_lagrangian(vg, shift, start, rec, u0, n_g, margin, max_outer, max_inner, mu0, callback):
