@@ -21,6 +21,9 @@ import pytest
 import maglev_jax as mj
 from maglev_jax.solvers.fast import run_fast
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_extension")
+
 SOLVER = mj.SolverConfig(rtol=1e-10, atol=1e-14, n_save=401)
 
 

@@ -23,6 +23,9 @@ from test_config_ems import BAD, EMS, REFERENCE_TOML
 from maglev_jax.cli import _print_summary, main
 from maglev_jax.io.stability_report import STABILITY_KEYS, parse_positions
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("io_test_cli_stability")
+
 FAST_EMS_SIM = EMS + "[guideway]\nn_spans = 1\nn_modes = 4\n[simulation]\ntail_s = 0.1\nn_save = 401\n"
 LEVITATION_KEYS = ("air_gap_min_m", "air_gap_max_m", "current_peak_a", "contact", "contact_time_s")
 

@@ -29,6 +29,9 @@ import maglev_jax as mj
 from maglev_jax.cli import main
 from maglev_jax.io.config import DEFAULTS, Config, load_config
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("io_test_config_cli")
+
 REQUIRED_JSON_KEYS = (
     "speed_m_s", "n_spans", "n_modes", "max_deflection_m", "static_deflection_m", "daf",
     "car_body_accel_peak_g", "car_end_accel_peak_g", "frame_accel_peak_g", "ride_index",

@@ -36,6 +36,9 @@ from maglev_jax.model.spectra import (
     to_cycles_per_metre,
 )
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("model_test_roughness")
+
 A0 = 4.032e-7
 
 

@@ -13,6 +13,9 @@ from maglev_jax.cli import main
 from maglev_jax.solvers.resolution import ResolutionWarning
 from maglev_jax.paper.reproduce import FIGURES, QUICK, ReproduceSettings, reproduce
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("paper_test_reproduce")
+
 # a reduced study: 4 modes, few speeds and realizations (the numbers are compared
 # with CLI runs of the same reduced case, not with the paper)
 SMALL = ReproduceSettings(n_modes=4, smooth_speeds=(50.0, 150.0), sweep_speeds=(50.0, 100.0, 150.0),

@@ -16,6 +16,9 @@ from maglev_jax.model.levitation import AbstractLevitation, NonlinearVehicleErro
 from maglev_jax.outputs.metrics import ALIASES, METRICS
 from maglev_jax.outputs.response import grid_max
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("solvers_test_engine")
+
 V = 150.0
 TIGHT = mj.SolverConfig(method="dopri8", rtol=1e-12, atol=1e-16, n_save=20001)
 

@@ -10,6 +10,9 @@ import maglev_jax as mj
 from maglev_jax.solvers.frequency import body_accel_psd, body_accel_rms, body_accel_transfer
 from maglev_jax.model.profiles import ProfileGenerator
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("solvers_test_frequency")
+
 V = 100.0
 
 

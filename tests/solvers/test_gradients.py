@@ -8,6 +8,9 @@ import pytest
 
 import maglev_jax as mj
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("solvers_test_gradients")
+
 SOLVER = mj.SolverConfig(method="dopri8", rtol=1e-10, atol=1e-15)
 P0 = np.array([1.0, 170300.0, 150.0])  # EI scale, k_s (N/m), speed (m/s)
 

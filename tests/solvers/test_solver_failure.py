@@ -24,6 +24,9 @@ from maglev_jax.cli import main
 from maglev_jax.studies.montecarlo import run_study, summarize
 from maglev_jax.solvers.resolution import ResolutionWarning, resolution_issues
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("solvers_test_solver_failure")
+
 L = 24.768
 BEAM = mj.single_span(L, 35.6841e9, 0.5432, 3470.9, 0.0, 2)
 FORCE = mj.MovingForces([1e5])

@@ -15,6 +15,9 @@ from maglev_jax.solvers.stability import stability_along
 from maglev_jax.studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_front,
                                          codesign_sensitivities, solve_codesign)
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_codesign_search")
+
 
 @pytest.fixture(scope="module")
 def li_problem():

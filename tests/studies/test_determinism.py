@@ -29,6 +29,9 @@ import pytest
 import maglev_jax as mj
 from maglev_jax.studies.montecarlo import run_study
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_determinism")
+
 CFG = {
     "guideway": {"n_modes": 2},
     "simulation": {"tail_s": 0.1, "n_save": 201, "rtol": 1e-8, "atol": 1e-12},

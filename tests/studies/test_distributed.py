@@ -28,6 +28,9 @@ import pytest
 from maglev_jax.cli import main
 from maglev_jax.studies import distributed as dist
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_distributed")
+
 PARAMS = """
 [guideway]
 n_spans = 1

@@ -24,6 +24,9 @@ import maglev_jax as mj
 from maglev_jax.io import files as _io
 from maglev_jax.cli import main
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_interruption")
+
 BEAM = mj.single_span(24.768, 35.6841e9, 0.5432, 3470.9, 0.0, 2)
 FORCE = mj.MovingForces([1e5, 1e5], [0.0, 6.0])
 SOLVER = mj.SolverConfig(rtol=1e-8, atol=1e-12, n_save=101)

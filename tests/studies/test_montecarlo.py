@@ -16,6 +16,9 @@ import maglev_jax as mj
 from maglev_jax.cli import main
 from maglev_jax.studies.montecarlo import run_study, summarize
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_montecarlo")
+
 SMALL = {
     "guideway": {"n_modes": 2},
     "simulation": {"tail_s": 0.1, "n_save": 201, "rtol": 1e-8, "atol": 1e-12},

@@ -38,6 +38,9 @@ from maglev_jax.studies.optimize import (
 )
 from maglev_jax.model.presets import TABLE4_BOUNDS, TABLE5_INITIAL
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_optimize")
+
 FAST = {"guideway": {"n_modes": 4}, "simulation": {"tail_s": 0.1, "n_save": 201, "rtol": 1e-7, "atol": 1e-10}}
 FIXED = mj.SolverConfig(dt=1e-3, n_save=201)
 CLI_KEYS = {"method", "objective_initial", "objective_final", "params_initial", "params_final", "percent_change",

@@ -32,6 +32,9 @@ from maglev_jax.studies.optimize import (
     value_and_grad_design,
 )
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_optimize_fast")
+
 SMALL = {"guideway": {"n_modes": 4}, "simulation": {"tail_s": 0.1, "n_save": 2001}}
 ROUGH = {"model": "power-law", "wavelength_min": 2.0, "wavelength_max": 50.0}
 TERMS = ("ride_index", "car_end_rms", "max_deflection")

@@ -12,6 +12,9 @@ from maglev_jax.cli import main
 from maglev_jax.studies.sweep import parse_speeds, speed_sweep, sweep_table
 from paperdata import EI, E, I, L, M
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_sweep")
+
 P = 1.0e5
 SOLVER = mj.SolverConfig(method="dopri8", rtol=1e-10, atol=1e-15, n_save=2001)
 

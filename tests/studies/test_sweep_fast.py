@@ -12,6 +12,9 @@ from maglev_jax.cli import main
 from maglev_jax.model.levitation import NonlinearVehicleError
 from maglev_jax.studies.sweep import fast_plan, speed_sweep, speed_sweeps
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("studies_test_sweep_fast")
+
 SPEEDS = [30.0, 90.0, 150.0]
 TIGHT = mj.SolverConfig(rtol=1e-10, atol=1e-14, n_save=20001)
 

@@ -8,6 +8,9 @@ import pytest
 import maglev_jax as mj
 from paperdata import EI, E, I, L, M
 
+# the module fixtures are computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("validation_test_moving_force")
+
 P = 1.0e5
 SOLVER = mj.SolverConfig(method="dopri8", rtol=1e-10, atol=1e-15, n_save=4001)
 
