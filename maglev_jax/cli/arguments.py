@@ -20,3 +20,6 @@ def add_codesign_arguments(p) -> None:
                    help="--design ems: required stability margin, growth rate <= -S in 1/s (0.5)")
     p.add_argument("--gap-fraction", type=float, default=0.5, metavar="F",
                    help="--design ems: allowed air-gap variation as a fraction of the nominal gap (0.5)")
+    p.add_argument("--speeds", metavar="LIST",
+                   help="--design ems: comma-separated speeds or start:stop:step in m/s; the objective is "
+                        "the mean over them (default simulation.speed)")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..io.files import atomic_write_json, atomic_write_text, dumps_json, run_metadata
 from ..io.plots import plot_codesign
+from ..studies.speeds import parse_speeds
 from ..studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_histories,
                                 solve_codesign)
 from .arguments import InputError
@@ -30,10 +31,16 @@ def optimize_ems(cfg, args) -> int:
         raise InputError("--design ems averages over rough profiles and needs roughness.model other than 'smooth'")
     if args.engine == "diffrax":
         raise InputError("--design ems runs on the fixed-step engine; leave --engine out")
+    try:
+        speeds = (cfg.speed,) if args.speeds is None else tuple(parse_speeds(args.speeds))
+        for v in sorted({min(speeds), max(speeds)}):
+            cfg.with_overrides(simulation__speed=v)
+    except (ValueError, TypeError) as e:
+        raise InputError(str(e)) from None
     guideway, vehicle = cfg.build()
     try:
         design = EMSDesign.for_vehicle(vehicle)
-        problem = CoDesignProblem(guideway, vehicle, design, cfg.psd(), speeds=(cfg.speed,),
+        problem = CoDesignProblem(guideway, vehicle, design, cfg.psd(), speeds=speeds,
                                   n_profiles=args.realizations, seed=cfg.data["roughness"]["seed"],
                                   tail_s=cfg.tail_s if args.tail_s is None else args.tail_s,
                                   sigma_min=args.sigma_min, gap_fraction=args.gap_fraction, metric=args.metric,
@@ -56,7 +63,7 @@ def optimize_ems(cfg, args) -> int:
         print(dumps_json(out), end="")
     else:
         print(f"levitation co-design ({res.method}), {problem.metric} over K = {args.realizations} profiles at "
-              f"{cfg.speed:g} m/s:")
+              f"{', '.join(f'{v:g}' for v in speeds)} m/s:")
         for k, name in enumerate(res.names):
             print(f"  {name:>14}: {res.x0[k]:12.6g} -> {res.x[k]:12.6g}")
         print(f"  objective: {res.objective_initial:.6g} -> {res.objective_final:.6g} "

@@ -12,7 +12,7 @@ import maglev_jax as mj
 from maglev_jax.io.config import Config, load_config
 from maglev_jax.model.spectra import make_psd
 from maglev_jax.solvers.stability import stability_along
-from maglev_jax.studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_front,
+from maglev_jax.studies.optimize import (CoDesignProblem, EMSDesign, codesign_config, codesign_front, codesign_scan,
                                          codesign_sensitivities, solve_codesign)
 
 # the module fixtures are computed once: the whole module runs on one pytest-xdist worker
@@ -111,3 +111,31 @@ def test_front_of_comfort_against_margin_and_sensitivities(li_problem, li_result
         if g < -0.05:
             assert lam[name] == 0.0, (name, g, lam[name])
     assert lam["gap"] > 0.0 or lam["growth"] > 0.0
+
+
+def test_scan_finds_the_published_stable_gain(li_problem):
+    """On the reference unit, k_I = 65 V/A is unstable on the beam (+0.2258 1/s, published)
+    and 80 V/A stable (−1.615 1/s): the scan over the two puts the 80 V/A design first as
+    feasible and the start last with its growth constraint violated (a scan that lost the
+    ordering or the eigenvalue constraint fails here)."""
+    rows = codesign_scan(li_problem, {"current_gain": (1.0, 80.0 / 65.0)})
+    assert [r["feasible"] for r in rows] == [True, False]
+    assert rows[0]["x"][2] == pytest.approx(80.0) and rows[1]["x"][2] == pytest.approx(65.0)
+    assert rows[1]["constraints"]["growth"] > 0.0 > rows[0]["constraints"]["growth"]
+    with pytest.raises(ValueError, match="not design labels"):
+        codesign_scan(li_problem, {"k_I": (1.0,)})
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["optimize", "--design", "ems"], "needs levitation.type = 'ems'"),
+    (["optimize", "--design", "ems", "--gap-fraction", "1.5"], "--gap-fraction must lie in (0, 1)"),
+    (["optimize", "--design", "ems", "--sigma-min", "-1"], "--sigma-min must be a finite number >= 0"),
+])
+def test_cli_refuses_bad_codesign_input_in_one_line(argv, message, capsys):
+    """``optimize --design ems`` with a linear car or a bad constraint setting: exit code 2
+    and one line naming the parameter, before anything is compiled."""
+    from maglev_jax.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message in err[0], err

@@ -75,7 +75,7 @@ Modules, one concept each:
 from .box import minimize_box
 from .codesign import CODESIGN_METRICS, CoDesignProblem
 from .codesign_search import CODESIGN_METHODS, CoDesignResult, codesign_config, codesign_histories, solve_codesign
-from .codesign_study import codesign_front, codesign_sensitivities
+from .codesign_study import codesign_front, codesign_scan, codesign_sensitivities
 from .design import DESIGNS, SUSPENSION_PARAMETERS, SuspensionDesign
 from .ems_design import EMS_PARAMETERS, EMSDesign
 from .driver import METHODS, optimize_suspension
@@ -144,5 +144,6 @@ __all__ = [
     "codesign_config",
     "codesign_histories",
     "codesign_front",
+    "codesign_scan",
     "codesign_sensitivities",
 ]

@@ -4,6 +4,8 @@ stability margin, and the sensitivities of the optimum.
 * :func:`codesign_front`: the optimum for each required margin ``σ_min`` (the growth
   rate at most ``−σ_min`` everywhere), each solve started from the previous optimum;
   comfort is bought with margin along this curve.
+* :func:`codesign_scan`: the problem's terms on a grid of designs (is anything in the box
+  feasible at all?).
 * :func:`codesign_sensitivities`: at a design, the gradient of the objective and of
   every constraint with respect to every parameter (reverse mode through the runs and
   the eigenvalues), as elasticities ``(x/f) ∂f/∂x``; with the multipliers of the
@@ -20,7 +22,7 @@ import numpy as np
 from .codesign import CoDesignProblem
 from .codesign_search import CoDesignResult, solve_codesign
 
-__all__ = ["codesign_front", "codesign_sensitivities"]
+__all__ = ["codesign_front", "codesign_scan", "codesign_sensitivities"]
 
 
 def codesign_front(problem: CoDesignProblem, sigma_mins, *, x0=None, method: str = "gradient", **kwargs) -> list:
@@ -81,3 +83,39 @@ def codesign_sensitivities(problem: CoDesignProblem, x, result: CoDesignResult |
         out["multipliers"] = lam
         out["d_optimum_d_relaxation"] = {n: -v * result.objective_initial for n, v in lam.items()}
     return out
+
+
+def codesign_scan(problem: CoDesignProblem, factors: dict, x0=None) -> list:
+    """The objective and the constraints on the grid ``x0 · factors`` (every combination).
+
+    Arguments:
+        problem: the problem.
+        factors: ``{label: factors}`` for some of the design's labels; the others stay at ``x0``.
+        x0: the grid's centre (default the base vehicle's design).
+
+    Returns:
+        One dict per design, the feasible ones first, then by the largest constraint:
+        ``x``, ``objective``, ``constraints`` {name: g}, ``max_constraint``, ``feasible``.
+
+    Raises:
+        ValueError: a label that is not one of the design's.
+    """
+    import itertools
+
+    labels = problem.design.labels()
+    bad = [k for k in factors if k not in labels]
+    if bad:
+        raise ValueError(f"factors: {bad} are not design labels {labels}")
+    x0 = problem.design.vector(problem.vehicle) if x0 is None else np.asarray(x0, float)
+    keys = list(factors)
+    rows = []
+    for combo in itertools.product(*(factors[k] for k in keys)):
+        x = np.array(x0, float)
+        for k, f in zip(keys, combo):
+            x[labels.index(k)] *= float(f)
+        t = jax.device_get(problem.terms(jnp.asarray(x)))
+        g = np.asarray(t["constraints"], float)
+        rows.append({"x": [float(v) for v in x], "objective": float(t["objective"]),
+                     "constraints": dict(zip(problem.constraint_names, map(float, g))),
+                     "max_constraint": float(np.max(g)), "feasible": bool(np.all(g <= 0.0) and t["success"])})
+    return sorted(rows, key=lambda r: (not r["feasible"], r["max_constraint"]))
