@@ -49,6 +49,22 @@ class BoxLayout:
             return list(self.names)
         return [f"{n}[{i + 1}]" for n in self.names for i in range(self.n_frames)]
 
+    @staticmethod
+    def _checked_layout(names, allowed, n_frames) -> tuple:
+        """``names`` as a tuple after the tests every design makes: distinct entries of
+        ``allowed``, and ``n_frames`` an integer >= 1.
+
+        Raises:
+            ValueError: naming what is wrong.
+        """
+        names = tuple(names)
+        bad = [n for n in names if n not in allowed]
+        if not names or bad or len(set(names)) != len(names):
+            raise ValueError(f"design names must be distinct entries of {allowed}, got {names}")
+        if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 1:
+            raise ValueError(f"n_frames must be an integer >= 1, got {n_frames}")
+        return names
+
     def _vector(self, per_frame_values, hint: str) -> np.ndarray:
         """The design vector from ``{name: values per frame}`` (concrete).
 
@@ -87,12 +103,7 @@ class SuspensionDesign(BoxLayout, eqx.Module):
     bounds: tuple[tuple[float, float], ...] = eqx.field(static=True)
 
     def __init__(self, names=SUSPENSION_PARAMETERS, per_frame=False, n_frames=4, bounds=None):
-        names = tuple(names)
-        bad = [n for n in names if n not in SUSPENSION_PARAMETERS]
-        if not names or bad or len(set(names)) != len(names):
-            raise ValueError(f"design names must be distinct entries of {SUSPENSION_PARAMETERS}, got {names}")
-        if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 1:
-            raise ValueError(f"n_frames must be an integer >= 1, got {n_frames}")
+        names = self._checked_layout(names, SUSPENSION_PARAMETERS, n_frames)
         table = {**TABLE4_BOUNDS, **(bounds or {})}
         bnds = []
         for n in names:

@@ -61,12 +61,7 @@ class EMSDesign(BoxLayout, eqx.Module):
     bounds: tuple[tuple[float, float], ...] = eqx.field(static=True)
 
     def __init__(self, names, bounds, per_frame: bool = False, n_frames: int = 4):
-        names = tuple(names)
-        bad = [n for n in names if n not in EMS_PARAMETERS]
-        if not names or bad or len(set(names)) != len(names):
-            raise ValueError(f"design names must be distinct entries of {EMS_PARAMETERS}, got {names}")
-        if isinstance(n_frames, bool) or int(n_frames) != n_frames or n_frames < 1:
-            raise ValueError(f"n_frames must be an integer >= 1, got {n_frames}")
+        names = self._checked_layout(names, EMS_PARAMETERS, n_frames)
         out = []
         for n in names:
             if n not in bounds:
