@@ -292,7 +292,7 @@ def _rows_at(b: MapBuilder, x, on):
     return phi, rows(phi, dphi)
 
 
-def _step_maps(b: MapBuilder, x, on, h):
+def _step_maps(b: MapBuilder, x, on, h, start: bool = False):
     """Eq. (2) composed with the outputs, ``[z_k; r_k] -> [z_{k+1}; o_{k+1}; f_k]``,
     for a set of steps (vectorised over them).
 
@@ -307,9 +307,12 @@ def _step_maps(b: MapBuilder, x, on, h):
         x: front-contact position of every node of every step (m), ``(S, n_nodes)``.
         on: which contacts are on the beam during each step, ``(S, n_c)``.
         h: time steps (s), ``(S,)``.
+        start: also return the outputs at the first node of the first step,
+            ``(o_start, Ho_start)`` as :func:`_start_outputs`.
 
     Returns:
-        ``(M, m)``: ``(S, rows, cols)`` and ``(S, rows)``.
+        ``(M, m)``: ``(S, rows, cols)`` and ``(S, rows)``; with ``start``,
+        ``(M, m, (o_start, Ho_start))``.
     """
     tab = TABLEAUS[b.method]
     g, veh = b.guideway, b.veh
@@ -337,6 +340,8 @@ def _step_maps(b: MapBuilder, x, on, h):
     rows_frame = jnp.concatenate([Hf_z, Hf_r], -1)
     M = jnp.concatenate([rows_state, rows_out, rows_frame], 1)
     m = jnp.concatenate([c, jnp.einsum("kon,kn->ko", He, c) + he, hf], 1)
+    if start:
+        return M, m, (hs[0], _at_node(Hrs[0], 0, nc, nn))
     return M, m
 
 
@@ -441,18 +446,27 @@ def build_maps(guideway: AbstractGuideway, vehicle, speed, *, tail_s: float = 0.
     blocked, Kb = block_plan(K, rows, cols, blocks, budget)
     tail_dx = jnp.asarray(plan.uniform_h) if plan.uniform_h is not None else V * tail_s / max(nt, 1)
     ht = tail_dx / V
-    if nt:
-        M_t, m_t = _step_maps(b, np.zeros((1, nn)), np.zeros((1, nc), bool), jnp.reshape(ht, (1,)))
-        M_t, m_t = M_t[0], m_t[0]
+    geometry = M = m = None
+    if not blocked and Kb >= K:
+        # one build of every map: the crossing's steps, then the tail's (every contact off the
+        # beam), and the outputs at t = 0 from the first step's first node (one trace, one program)
+        xs = np.concatenate([x, np.zeros((1, nn))]) if nt else x
+        ons = np.concatenate([plan.on, np.zeros((1, nc), bool)]) if nt else plan.on
+        hs = jnp.concatenate([h, jnp.reshape(ht, (1,)).astype(h.dtype)]) if nt else h
+        M, m, (o_start, Ho_start) = _step_maps(b, xs, ons, hs, start=True)
+        M_t, m_t = (M[K], m[K]) if nt else (jnp.zeros((rows, cols)), jnp.zeros(rows))
+        M, m = M[:K], m[:K]
     else:
-        M_t, m_t = jnp.zeros((rows, cols)), jnp.zeros(rows)
-    o_start, Ho_start = _start_outputs(b, x[:1, :1], plan.on[:1])
-    if blocked:
-        M = m = None
-        geometry = block_geometry(x, plan.on, h, Kb)
-    else:
-        M, m = _build_whole(b, x, plan.on, h, Kb, (rows, cols))
-        geometry = None
+        if nt:
+            M_t, m_t = _step_maps(b, np.zeros((1, nn)), np.zeros((1, nc), bool), jnp.reshape(ht, (1,)))
+            M_t, m_t = M_t[0], m_t[0]
+        else:
+            M_t, m_t = jnp.zeros((rows, cols)), jnp.zeros(rows)
+        o_start, Ho_start = _start_outputs(b, x[:1, :1], plan.on[:1])
+        if blocked:
+            geometry = block_geometry(x, plan.on, h, Kb)
+        else:
+            M, m = _build_whole(b, x, plan.on, h, Kb, (rows, cols))
     x_front = jnp.concatenate([jnp.asarray(xk), xk[-1] + tail_dx * jnp.arange(1, nt + 1)])
     return StepMaps(
         M=M, m=m, M_tail=M_t, m_tail=m_t, o_start=o_start, Ho_start=Ho_start,
