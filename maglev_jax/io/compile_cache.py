@@ -1,12 +1,12 @@
 """The command line's persistent compilation cache.
 
 Every ``maglev-jax`` command compiles its programs with XLA, which costs seconds per
-program on a CPU (the fast sweep of two guideways: two programs of 1.6–2.1 s each, and
+program on a CPU (the fast sweep of two guideways: two programs of 1.2–1.4 s each, and
 some fifteen small ones of the preparation). The command line keeps the compiled
 programs on disk (JAX's persistent compilation cache), so that a command run again with
 the same structure (the same guideway, vehicle, mode count, step plan, JAX version and
 flags) loads them instead: ``maglev-jax sweep --spans 1,2 --speeds 25:150:5`` took
-11.3 s with an empty cache and 8.7 s with a filled one on the 2-core benchmark machine
+9.2 s with an empty cache and 7.0 s with a filled one on the 2-core benchmark machine
 (docs/performance.md).
 
 The directory is ``$MAGLEV_JAX_CACHE`` (default ``~/.cache/maglev-jax/xla``);
