@@ -130,3 +130,26 @@ def test_lapack_threads_restores_the_count():
         assert n == len(libs)
         assert all(int(get()) == 1 for get, _ in libs)
     assert [int(get()) for get, _ in libs] == before
+
+
+def test_profiles_evaluated_at_the_nodes_count_their_harmonics():
+    """A periodic profile that the FFT path cannot sample (its period shorter than the
+    run) is summed at every node: the part size must count its harmonics' temporaries,
+    else a batch of 32 such profiles on 991 m of track asked for 83 GB in one part. Its
+    batch in parts equals the runs one by one."""
+    from maglev_jax.solvers.fast.run import _input_bytes
+
+    psd = mj.spectra.PowerLaw(A=4.032e-7, w=2.0, wavelength_min=2.0, wavelength_max=100.0)
+    g, car = mj.make_guideway(4, 24.768, rigid=True), mj.paper_car()
+    plan = fast.step_plan(g, car, 0.2, tail_s=0.0)
+    maps = jax.jit(lambda: fast.build_maps(g, car, 100.0, tail_s=0.0, plan=plan))()
+    keys = jax.random.split(jax.random.PRNGKey(11), 3)
+    profs = jax.vmap(lambda k: periodic_profile(k, psd, 256 * plan.uniform_h))(keys)  # 51 m < the 118 m run
+    n_h = int(profs.coef_re.shape[-1])
+    points = maps.dts.shape[0] * maps.sizes[-1] * maps.xnodes.shape[-1]
+    assert n_h > 10 and _input_bytes(maps, profs) >= 4 * n_h * points * 8
+    budget = 1.5 * _input_bytes(maps, profs)  # one run per part
+    parts = jax.jit(lambda m, p: fast.run_batch(m, p, input_budget=budget))(maps, profs)
+    for i in range(3):
+        one = jax.jit(fast.run_maps)(maps, jax.tree_util.tree_map(lambda a: a[i], profs))
+        assert abs(float(parts["ride_index"][i]) / float(one["ride_index"]) - 1) < 1e-12

@@ -32,7 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ...model.guideway import AbstractGuideway
-from ...model.irregularity import Smooth
+from ...model.irregularity import CosineSum, PeriodicProfile, Smooth
 from ...outputs.metrics import METRICS, channel_metrics, dynamic_amplification, rms_from_integral
 from .blocks import batch_split
 from .inputs import fft_ready, profile_inputs, profile_inputs_batch
@@ -132,16 +132,29 @@ def run_maps(maps: StepMaps, irregularity=None, *, histories: bool = False):
     return jax.tree_util.tree_map(lambda a: a[..., 0], out)
 
 
+def _harmonics(profile) -> int:
+    """Terms a sum-of-harmonics profile evaluates at every point (1 for any other)."""
+    if isinstance(profile, PeriodicProfile):
+        return int(profile.coef_re.shape[-1])
+    if isinstance(profile, CosineSum):
+        return int(profile.amplitudes.shape[-1])
+    return 1
+
+
 def _input_bytes(maps: StepMaps, profiles) -> float:
     """Bytes of one run's profile inputs and their sampling's temporaries: for the
     FFT grid three arrays of ``(n_nodes − 1) · 2 · N_fft`` numbers (spectra, samples,
-    the batch-last grid), else ``K' · n_c · n_nodes · 2``."""
+    the batch-last grid), else the ``K' · n_c · n_nodes`` points' two values and, for a
+    sum of ``n_h`` harmonics evaluated at them, its four temporaries of ``n_h`` terms
+    per point (phase, cosine, sine, product)."""
     one = jax.tree_util.tree_map(lambda a: a[0], profiles)
     item = jnp.zeros(()).dtype.itemsize
     nn = maps.xnodes.shape[-1]
     if fft_ready(maps, one):
         return 3.0 * (nn - 1) * 2 * (one.period / maps.grid[0]) * item
-    return float(maps.dts.shape[0] * maps.sizes[-1] * nn * 2 * item)
+    points = maps.dts.shape[0] * maps.sizes[-1] * nn
+    n_h = _harmonics(one)
+    return float(points * (2 + (4 * n_h if n_h > 1 else 0)) * item)
 
 
 def _batch_first(out):
