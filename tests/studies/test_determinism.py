@@ -73,9 +73,13 @@ SCRIPT = textwrap.dedent("""
 
 
 def in_subprocess(tmp_path, devices=1, with_sim=True, chunk=N_RUNS):
+    """The study in a new process that compiles every program afresh: without the test
+    session's persistent compilation cache (tests/conftest.py), so that a bitwise-equal
+    result means that XLA compiled the same program to the same code again."""
     env = dict(os.environ, JAX_PLATFORMS="cpu")
+    env.pop("JAX_COMPILATION_CACHE_DIR", None)
     if devices > 1:
-        env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={devices}"
+        env["XLA_FLAGS"] = f"{env.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}".strip()
     path = tmp_path / f"out_{devices}.npz"
     here = os.path.dirname(os.path.abspath(__file__))
     p = subprocess.run([sys.executable, "-c", SCRIPT, here, str(path), "1" if with_sim else "0", str(chunk)],

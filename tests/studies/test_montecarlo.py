@@ -137,7 +137,8 @@ SCRIPT = textwrap.dedent("""
 
 
 def test_sharded_equals_single_device(reference_study):
-    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=2", JAX_PLATFORMS="cpu")
+    env = dict(os.environ, JAX_PLATFORMS="cpu",
+               XLA_FLAGS=f"{os.environ.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count=2".strip())
     p = subprocess.run([sys.executable, "-c", SCRIPT, json.dumps(SMALL)], capture_output=True, text=True, env=env,
                        timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
