@@ -7,6 +7,16 @@ notebook kernels, the distributed study's processes), so a program compiled once
 session is loaded, not compiled again, wherever else it is needed. It starts empty in
 every session (nothing carries over between runs of the suite) and is removed at the
 end. ``MAGLEV_JAX_TEST_CACHE=off`` runs the suite without it.
+
+XLA's CPU options of the fast sweep's and the co-design's programs
+(:data:`maglev_jax.solvers.fast.CPU_OPTIONS`: no fusion emitters, LLVM optimisation
+level 1) for every program of the session, through ``XLA_FLAGS`` (inherited by the
+subprocesses too): the suite's programs are many and short-lived, and these options
+compile them faster with the same results. Measured on the 2-core machine (CPU time,
+one process): ``tests/solvers/test_convergence.py`` with ``tests/model/test_vehicle.py``
+83.6 → 64.8 s, ``tests/studies/test_optimize_fast.py`` with
+``tests/studies/test_montecarlo.py`` 275.4 → 197.9 s. ``MAGLEV_JAX_TEST_XLA=default``
+runs the suite with XLA's defaults.
 """
 
 import atexit
@@ -19,6 +29,11 @@ if os.environ.get("MAGLEV_JAX_TEST_CACHE", "") != "off" and "JAX_COMPILATION_CAC
     os.environ["JAX_COMPILATION_CACHE_DIR"] = _dir
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0.2")
     atexit.register(shutil.rmtree, _dir, ignore_errors=True)  # by the process that made it
+
+if os.environ.get("MAGLEV_JAX_TEST_XLA", "") != "default":
+    _opts = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=1"
+    if _opts not in os.environ.get("XLA_FLAGS", ""):
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_opts}".strip()
 
 import maglev_jax  # noqa: E402,F401  (turns on float64)
 

@@ -62,7 +62,8 @@ def digest(path):
 def launch(tmp_path, *extra, tag):
     """Both processes of a 2-process study: process 0 writes ``A``, process 1 is given
     ``B`` (which it must leave alone); the same flags otherwise."""
-    env = {k: v for k, v in os.environ.items() if k != "XLA_FLAGS"}  # one CPU device per process
+    env = dict(os.environ)  # one CPU device per process; the session's other XLA options kept
+    env["XLA_FLAGS"] = " ".join(f for f in env.get("XLA_FLAGS", "").split() if "device_count" not in f)
     env["JAX_PLATFORMS"] = "cpu"
     port = free_port()
     procs = []
