@@ -26,6 +26,13 @@ markdown_extensions:
       base_path: ["."]
       check_paths: true
 
+# The research notebooks become pages with their outputs (executed at every build in
+# their reduced mode; MAGLEV_JAX_DOCS_NOTEBOOKS=full or stored, see docs/hooks/notebooks.py).
+hooks:
+  - docs/hooks/notebooks.py
+exclude_docs: |
+  hooks/
+
 plugins:
   - search
   - mkdocstrings:
@@ -60,6 +67,14 @@ nav:
   - Suspension optimisation: optimisation.md
   - Electromagnetic levitation: ems.md
   - Levitation co-design: codesign.md
+  - Notebooks:
+      - notebooks/01_quickstart.md
+      - notebooks/02_speed_sweep_daf.md
+      - notebooks/03_roughness_montecarlo.md
+      - notebooks/04_suspension_optimization.md
+      - notebooks/05_ems_levitation_stability.md
+      - notebooks/06_levitation_codesign.md
+      - notebooks/07_ride_comfort.md
   - Performance: performance.md
   - Benchmark report: benchmarks.md
   - Reliability: reliability.md

@@ -52,15 +52,20 @@ def _importable(module: str) -> bool:
 
 def test_mkdocs_build_strict(tmp_path):
     """``mkdocs build --strict`` passes: no broken link or anchor, no page outside the
-    nav, no docstring the API pages cannot render."""
+    nav, no docstring the API pages cannot render. The notebooks' pages are rendered as
+    stored (``MAGLEV_JAX_DOCS_NOTEBOOKS=stored``): this suite executes every notebook
+    itself and checks their rendering with outputs (tests/test_notebooks.py)."""
     missing = [m for m in ("mkdocs", "material", "mkdocstrings", "mkdocstrings_handlers.python") if not _importable(m)]
     assert not missing, f"the docs tools are part of the test extra (pip install '.[test]'); missing: {missing}"
-    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
+    env = {**os.environ, "NO_MKDOCS_2_WARNING": "1", "MAGLEV_JAX_DOCS_NOTEBOOKS": "stored"}
     proc = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
                           cwd=ROOT, capture_output=True, text=True, timeout=600, env=env)
     assert proc.returncode == 0, f"mkdocs build --strict failed (rc {proc.returncode}):\n{proc.stderr}"
     assert "WARNING" not in proc.stderr, proc.stderr
     assert (tmp_path / "site" / "index.html").is_file()
+    for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):  # every notebook is a page of the site
+        assert (tmp_path / "site" / "notebooks" / nb.stem / "index.html").is_file(), nb.name
+        assert (tmp_path / "site" / "notebooks" / nb.name).is_file(), nb.name
 
 
 def test_readme_is_short():
@@ -101,7 +106,15 @@ def _markdown_files():
     return [README, *sorted(DOCS.rglob("*.md"))]
 
 
+def _generated_page(path: Path, target: str) -> bool:
+    """A link to a notebook's page, which the docs build generates from
+    ``notebooks/<name>.ipynb`` (docs/hooks/notebooks.py) as ``docs/notebooks/<name>.md``."""
+    page = (path.parent / target).resolve()
+    return page.parent == (DOCS / "notebooks").resolve() and page.suffix in (".md", ".ipynb") and \
+        (ROOT / "notebooks" / f"{page.stem}.ipynb").is_file()
+
+
 @pytest.mark.parametrize("path", _markdown_files(), ids=lambda p: str(p.relative_to(ROOT)))
 def test_relative_links_point_to_existing_files(path):
-    missing = [t for t in _relative_links(path) if not (path.parent / t).exists()]
+    missing = [t for t in _relative_links(path) if not (path.parent / t).exists() and not _generated_page(path, t)]
     assert not missing, f"{path.relative_to(ROOT)} links to missing files: {missing}"
