@@ -17,6 +17,12 @@ one process): ``tests/solvers/test_convergence.py`` with ``tests/model/test_vehi
 83.6 → 64.8 s, ``tests/studies/test_optimize_fast.py`` with
 ``tests/studies/test_montecarlo.py`` 275.4 → 197.9 s. ``MAGLEV_JAX_TEST_XLA=default``
 runs the suite with XLA's defaults.
+
+One OpenBLAS thread per process (``OPENBLAS_NUM_THREADS=1``, inherited by the
+subprocesses; the libraries already loaded are set too): the suite's processes fill
+both cores, and the LAPACK calls of the step-map build and the eigenvalue analyses are
+small, so OpenBLAS's extra threads only wait for work and take CPU from the other
+process. ``MAGLEV_JAX_TEST_BLAS=default`` keeps OpenBLAS's own thread count.
 """
 
 import atexit
@@ -35,7 +41,16 @@ if os.environ.get("MAGLEV_JAX_TEST_XLA", "") != "default":
     if _opts not in os.environ.get("XLA_FLAGS", ""):
         os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_opts}".strip()
 
+if os.environ.get("MAGLEV_JAX_TEST_BLAS", "") != "default":
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
 import maglev_jax  # noqa: E402,F401  (turns on float64)
+
+if os.environ.get("MAGLEV_JAX_TEST_BLAS", "") != "default":
+    from maglev_jax.solvers.fast.threads import _openblas_libraries  # noqa: E402
+
+    for _get, _put in _openblas_libraries():  # loaded before this file (by a plugin's numpy)
+        _put(1)
 
 # the command line does not set a cache of its own in the tests (the session's is in
 # JAX_COMPILATION_CACHE_DIR); tests/io/test_compile_cache.py turns it on where it is the subject
