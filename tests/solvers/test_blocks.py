@@ -126,10 +126,16 @@ def test_lapack_threads_restores_the_count():
     """The build's OpenBLAS threads are set inside the block and restored after it."""
     libs = fast.threads._openblas_libraries()
     before = [int(get()) for get, _ in libs]
-    with fast.lapack_threads(1) as n:
-        assert n == len(libs)
-        assert all(int(get()) == 1 for get, _ in libs)
-    assert [int(get()) for get, _ in libs] == before
+    try:
+        for _, put in libs:  # a count other than 1 (the suite runs with one thread)
+            put(2)
+        with fast.lapack_threads(1) as n:
+            assert n == len(libs)
+            assert all(int(get()) == 1 for get, _ in libs)
+        assert [int(get()) for get, _ in libs] == [2] * len(libs)
+    finally:
+        for (_, put), k in zip(libs, before):
+            put(k)
 
 
 def test_profiles_evaluated_at_the_nodes_count_their_harmonics():
