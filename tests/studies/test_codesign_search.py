@@ -4,6 +4,7 @@ is unstable on its beam at k_I = 65 V/A (+0.2258 1/s): each must return a design
 is stable with the required margin, feasible in every constraint, better than the
 start, and the optima must agree."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -37,12 +38,17 @@ def test_unstable_reference_unit_becomes_stable_with_its_margin(li_problem, li_r
     constraint, and the growth rates recomputed independently at 41 positions along the
     beam are below −σ_min (a defect that returned the last iterate, or the penalised
     rather than the feasible point, fails here)."""
+    xs = jnp.asarray(np.linspace(li_problem.positions[0], li_problem.positions[-1], 41))
+
+    @jax.jit  # one compiled program for the three optima
+    def rates_along(x):
+        car = li_problem.design.vehicle(x, li_problem.vehicle)
+        return stability_along(li_problem.guideway, car, xs).growth_rate
+
     for m, r in li_results.items():
         assert r.constraints_initial["growth"] > 0.0, m
         assert r.feasible and all(v <= 0.0 for v in r.constraints_final.values()), (m, r.constraints_final)
-        car = li_problem.design.vehicle(jnp.asarray(r.x), li_problem.vehicle)
-        xs = np.linspace(li_problem.positions[0], li_problem.positions[-1], 41)
-        rates = np.asarray(stability_along(li_problem.guideway, car, jnp.asarray(xs)).growth_rate)
+        rates = np.asarray(rates_along(jnp.asarray(r.x)))
         assert np.max(rates) <= -li_problem.sigma_min + 0.02, (m, np.max(rates))
         assert r.objective_final < r.objective_initial, m
 

@@ -18,15 +18,16 @@ from maglev_jax.studies.optimize.ems_design import GAIN_SPAN, EMSDesign
 
 
 def _central(f, x, rel=1e-5):
-    """Central differences of a scalar ``f`` at ``x`` with steps ``rel·|x_k|``."""
+    """Central differences of ``f`` (a scalar or a vector of outputs) at ``x`` with steps
+    ``rel·|x_k|``: ``(x.size,)`` or ``(n_outputs, x.size)``."""
     x = np.asarray(x, float)
-    out = np.zeros_like(x)
+    cols = []
     for k in range(x.size):
         h = rel * abs(x[k])
         e = np.zeros_like(x)
         e[k] = h
-        out[k] = (float(f(x + e)) - float(f(x - e))) / (2 * h)
-    return out
+        cols.append((np.asarray(f(x + e), float) - np.asarray(f(x - e), float)) / (2 * h))
+    return np.stack(cols, axis=-1)
 
 
 def test_design_vector_round_trip_and_default_box():
@@ -82,15 +83,21 @@ def test_growth_constraint_and_its_gradient_through_the_eigenvalues():
     positions = jnp.array([9.6, X, 16.0])
     d = EMSDesign.for_vehicle(car)
     x0 = d.vector(car)
-    f = jax.jit(lambda x: growth_constraint(g, d.vehicle(x, car), positions, sigma_min=0.5)[0])
-    val, rates = growth_constraint(g, car, positions, sigma_min=0.5)
+    # one compiled program for g_σ, the rates and the gradient, called at the unit's design
+    # (vehicle(x₀) is the unit: test_design_vector_round_trip_and_default_box), at k_I = 80
+    # and at the perturbed designs of the central differences (the values are the forward
+    # computation alone, the gradient does not enter them); each eager call dispatched the
+    # Newton iteration and the eigenvalues operation by operation
+    vg = jax.jit(jax.value_and_grad(lambda x: growth_constraint(g, d.vehicle(x, car), positions, sigma_min=0.5),
+                                    has_aux=True))
+    (val, rates), grad = vg(x0)
     np.testing.assert_allclose(rates[1], 0.2258, atol=5e-4)
     assert float(val) >= float(jnp.max(rates)) + 0.5 > 0
     x80 = x0.copy()
     x80[2] = 80.0
-    assert float(jnp.max(growth_constraint(g, d.vehicle(x80, car), positions)[1])) < 0
-    grad = np.asarray(jax.jit(jax.grad(lambda x: growth_constraint(g, d.vehicle(x, car), positions)[0]))(x0))
-    fd = _central(f, x0)
+    assert float(jnp.max(vg(x80)[0][1])) < 0
+    grad = np.asarray(grad)
+    fd = _central(lambda x: vg(x)[0][0], x0)
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-9 * np.max(np.abs(fd)))
     assert grad[2] < 0  # a stiffer current loop stabilises (the published trend 65 -> 80 V/A)
 
@@ -115,15 +122,16 @@ def test_gap_and_current_constraints_and_their_gradients_through_the_fixed_step_
         return jnp.stack([gap_constraint(gap, lev.nominal_gap, 0.5), hi, lo]), gap, cur
 
     x0 = d.vector(car)
-    vals, gap, cur = jax.jit(terms)(x0)
+    f = jax.jit(terms)  # also the central differences' program: the three constraints of each perturbed run at once
+    vals, gap, cur = f(x0)
     true_gap = float(jnp.max(jnp.abs(gap - lev.nominal_gap)) / (0.5 * lev.nominal_gap) - 1.0)
     assert true_gap <= float(vals[0]) <= true_gap + 0.01 * np.log(gap.size) + 1e-6 / (0.5 * 0.010)
     assert float(jnp.max(cur) / i_max - 1.0) <= float(vals[1])
     assert np.all(np.isfinite(np.asarray(vals)))
     jac = np.asarray(jax.jit(jax.jacrev(lambda x: terms(x)[0]))(x0))
-    f = jax.jit(lambda x: terms(x)[0])
+    fd_all = _central(lambda x: f(x)[0], x0, rel=1e-4)
     for k in range(3):
-        fd = _central(lambda x: f(x)[k], x0, rel=1e-4)
+        fd = fd_all[k]
         np.testing.assert_allclose(jac[k], fd, rtol=1e-4, atol=1e-7 * np.max(np.abs(fd)) + 1e-12)
 
 
@@ -143,16 +151,23 @@ def test_codesign_problem_terms_and_gradient():
     out = jax.device_get(P.terms(x0))
     assert out["success"] and P.constraint_names == ("growth", "gap", "current_min")
     V, plan, profiles = P.runs[0]
-    def direct(p):
-        r = run_fixed_step(g, car, V, p, plan=plan, tail_s=0.1)
-        return ride_index(r), r.levitation["gap"]
 
-    ride, gap = jax.jit(jax.vmap(direct))(profiles)
+    @jax.jit
+    def direct(profiles):
+        """The same runs made directly, the gap constraint of their histories and the
+        growth constraint at the problem's positions (one compiled program)."""
+        def run(p):
+            r = run_fixed_step(g, car, V, p, plan=plan, tail_s=0.1)
+            return ride_index(r), r.levitation["gap"]
+
+        ride, gap = jax.vmap(run)(profiles)
+        return (ride, gap_constraint(jnp.ravel(gap), car.levitation.nominal_gap, 0.5),
+                growth_constraint(g, car, jnp.array([9.6, 14.4]))[0])
+
+    ride, g_gap, g_sigma = direct(profiles)
     np.testing.assert_allclose(out["objective"], np.mean(np.asarray(ride)), rtol=1e-12)
-    gap = jnp.ravel(gap)
-    np.testing.assert_allclose(out["constraints"][1], gap_constraint(gap, car.levitation.nominal_gap, 0.5), rtol=1e-12)
-    np.testing.assert_allclose(out["constraints"][0], growth_constraint(g, car, jnp.array([9.6, 14.4]))[0],
-                               rtol=1e-12)
+    np.testing.assert_allclose(out["constraints"][1], g_gap, rtol=1e-12)
+    np.testing.assert_allclose(out["constraints"][0], g_sigma, rtol=1e-12)
     grad = np.asarray(jax.jit(jax.grad(lambda x: P._terms(x)["objective"]))(x0))
     fd = _central(lambda x: P.terms(x)["objective"], x0, rel=1e-4)
     np.testing.assert_allclose(grad, fd, rtol=1e-4, atol=1e-6 * np.max(np.abs(fd)))
