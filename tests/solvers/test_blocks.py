@@ -64,7 +64,7 @@ def test_blocked_maps_equal_whole_maps_on_the_paper_case():
     plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     psd = mj.Config.from_dict({}).psd()
     keys = jax.random.split(jax.random.PRNGKey(3), 2)
-    profs = jax.vmap(lambda k: periodic_profile(k, psd, 4096 * plan.uniform_h))(keys)
+    profs = jax.jit(jax.vmap(lambda k: periodic_profile(k, psd, 4096 * plan.uniform_h)))(keys)
     whole = jax.jit(lambda: fast.build_maps(g, car, V, plan=plan))()
     inb = jax.jit(lambda: fast.build_maps(g, car, V, plan=plan, blocks=300))()
     assert not whole.blocked and whole.M.shape == (1364, 50, 72) and whole.n_tail == 1502
@@ -150,7 +150,7 @@ def test_profiles_evaluated_at_the_nodes_count_their_harmonics():
     plan = fast.step_plan(g, car, 0.2, tail_s=0.0)
     maps = jax.jit(lambda: fast.build_maps(g, car, 100.0, tail_s=0.0, plan=plan))()
     keys = jax.random.split(jax.random.PRNGKey(11), 3)
-    profs = jax.vmap(lambda k: periodic_profile(k, psd, 256 * plan.uniform_h))(keys)  # 51 m < the 118 m run
+    profs = jax.jit(jax.vmap(lambda k: periodic_profile(k, psd, 256 * plan.uniform_h)))(keys)  # 51 m < the 118 m run
     n_h = int(profs.coef_re.shape[-1])
     points = maps.dts.shape[0] * maps.sizes[-1] * maps.xnodes.shape[-1]
     assert n_h > 10 and _input_bytes(maps, profs) >= 4 * n_h * points * 8

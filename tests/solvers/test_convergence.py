@@ -1,15 +1,49 @@
 """Convergence of the paper-case peak deflection with mode count and solver tolerance."""
 
+import functools
+import warnings
+
 import jax
 import numpy as np
+import pytest
 
 import maglev_jax as mj
 
+# the module fixture is computed once: the whole module runs on one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("solvers_test_convergence")
+
+
+def _solver(**fields):
+    """A SolverConfig whose tolerances or step are the compiled program's inputs: the
+    solver reads them as numbers only (diffrax's step-size controller), so one program
+    serves every tolerance (step) of a method and mode count, with the results of the
+    program compiled for each value (equal to the last bit, measured). The fields are
+    static ones: equinox warns of an array there."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "A JAX array is being set as static")
+        return mj.SolverConfig(**fields)
+
+
+@functools.partial(jax.jit, static_argnames=("method", "speed"))
+def _peak(g, rtol, method, speed):
+    solver = _solver(method=method, rtol=rtol, atol=rtol * 1e-5)
+    return mj.simulate(g, mj.paper_car(), speed, solver=solver).max_deflection()
+
+
+@functools.partial(jax.jit, static_argnames="speed")
+def _fixed_step_peak(g, dt, speed):
+    return mj.simulate(g, mj.paper_car(), speed, solver=_solver(dt=dt)).max_deflection()
+
 
 def peak(n_modes=10, rtol=1e-10, method="dopri8", speed=150.0):
-    g = mj.paper_guideway(2, n_modes)
-    solver = mj.SolverConfig(method=method, rtol=rtol, atol=rtol * 1e-5)
-    return np.asarray(jax.jit(lambda g: mj.simulate(g, mj.paper_car(), speed, solver=solver).max_deflection())(g))
+    return np.asarray(_peak(mj.paper_guideway(2, n_modes), rtol, method, speed))
+
+
+@pytest.fixture(scope="module")
+def tight():
+    """The tight solution (10 modes, dopri8 at rtol 1e-12) the tolerance, fixed-step and
+    float32 tests compare with: computed once."""
+    return peak(10, rtol=1e-12)
 
 
 def test_convergence_with_mode_count():
@@ -22,29 +56,27 @@ def test_convergence_with_mode_count():
     assert np.max(np.abs(peak(10) - ref) / ref) < 1e-3
 
 
-def test_convergence_with_solver_tolerance():
-    ref = peak(10, rtol=1e-12)
+def test_convergence_with_solver_tolerance(tight):
+    ref = tight
     errs = [np.max(np.abs(peak(10, rtol=r, method="tsit5") - ref) / ref) for r in (1e-4, 1e-6, 1e-8, 1e-10)]
     assert errs[-1] < 1e-8
     assert errs[-2] < 1e-6
     assert all(b < a for a, b in zip(errs, errs[1:])), errs
 
 
-def test_fixed_step_convergence_order():
+def test_fixed_step_convergence_order(tight):
     """Fixed-step Tsit5 (5th order): halving dt cuts the peak-deflection error by ≳ 2⁴."""
-    ref = peak(10, rtol=1e-12)
+    ref = tight
     errs = []
     for dt in (2e-3, 1e-3, 5e-4):
         g = mj.paper_guideway(2, 10)
-        solver = mj.SolverConfig(dt=dt)
-        errs.append(np.max(np.abs(np.asarray(jax.jit(
-            lambda g: mj.simulate(g, mj.paper_car(), 150.0, solver=solver).max_deflection())(g)) - ref) / ref))
+        errs.append(np.max(np.abs(np.asarray(_fixed_step_peak(g, dt, 150.0)) - ref) / ref))
     orders = np.log2(np.asarray(errs[:-1]) / np.asarray(errs[1:]))
     assert np.all(orders > 3.5), (errs, orders)
     assert errs[-1] < 1e-6
 
 
-def test_float32_mode_accuracy():
+def test_float32_mode_accuracy(tight):
     """MAGLEV_JAX_X64=0 runs everything in float32; the peak deflection stays within 1e-5."""
     import os
     import subprocess
@@ -59,4 +91,4 @@ def test_float32_mode_accuracy():
     assert p.returncode == 0, p.stderr[-1000:]
     dtype, *vals = p.stdout.split()
     assert dtype == "float32"
-    np.testing.assert_allclose(np.asarray(vals, float), peak(10, rtol=1e-12), rtol=1e-5)
+    np.testing.assert_allclose(np.asarray(vals, float), tight, rtol=1e-5)

@@ -1,6 +1,7 @@
 """The fast engine (maglev_jax/solvers/fast): step maps, order, agreement with the
 adaptive diffrax solver, FFT-sampled periodic profiles, gradients."""
 
+import math
 from typing import ClassVar
 
 import equinox as eqx
@@ -21,6 +22,26 @@ pytestmark = pytest.mark.xdist_group("solvers_test_engine")
 
 V = 150.0
 TIGHT = mj.SolverConfig(method="dopri8", rtol=1e-12, atol=1e-16, n_save=20001)
+
+
+def _adaptive(guideway, vehicle, speed, solver, irregularity=None, tail_s=0.5, metrics=True):
+    """The adaptive solver's run and what the tests compare with it (peak deflections,
+    histories and, with ``metrics`` for a vehicle with a body, the DAF and the ride
+    metrics), compiled as one program with the parameters as its arguments (op by op the
+    solve and the metrics took twice the CPU time: 14.2 s against 6.4 s for the paper
+    case). Under ``jax.jit`` the solver does not raise: its success flag is checked here."""
+    ride = metrics and not isinstance(vehicle, mj.MovingForces)
+
+    def run(g, veh, irr):
+        r = mj.simulate(g, veh, speed, irregularity=irr, tail_s=tail_s, solver=solver)
+        out = {"success": r.success, "t": r.t, "deflection": r.deflection, "max_deflection": r.max_deflection()}
+        if ride:
+            out.update(daf=r.daf(), ride_index=mj.ride_index(r), metrics=mj.ride_metrics(r))
+        return out
+
+    out = eqx.filter_jit(run)(guideway, vehicle, irregularity)
+    assert bool(out["success"])
+    return out
 
 
 @pytest.fixture(scope="module")
@@ -128,16 +149,16 @@ def test_plan_without_common_step():
 def test_smooth_paper_case_matches_diffrax(paper):
     g, car = paper
     plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
-    ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.5), solver=TIGHT)
+    ref = _adaptive(g, car, V, TIGHT, tail_s=plan.tail_duration(V, 0.5))
     o = jax.jit(lambda: fast.run_fast(g, car, V, plan=plan))()
-    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
+    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref["max_deflection"]) - 1)
     assert np.all(rel < 1e-6), rel
-    m = mj.ride_metrics(ref)
+    m = ref["metrics"]
     # RMS values by the trapezoidal rule on the step nodes: O(Δt²)
     assert abs(float(o["ride_index"]) / float(m["ride_index"]) - 1) < 5e-6
     assert abs(float(o["car_body_accel_rms_m_s2"]) / float(m["car_body_accel_rms"]) - 1) < 5e-6
     assert abs(float(o["air_gap_variation_peak_m"]) / float(m["air_gap_variation_peak"]) - 1) < 1e-4
-    assert np.allclose(o["daf"], np.asarray(ref.daf()), rtol=1e-6)
+    assert np.allclose(o["daf"], np.asarray(ref["daf"]), rtol=1e-6)
     assert bool(o["success"])
     # one output path: every ride metric under the same name, from the same formulas (the
     # peaks at the step nodes, which include every entry and exit instant where the car-body
@@ -161,9 +182,11 @@ def test_gl6_step_is_not_limited_by_the_top_mode():
     assert w_max * dx / V > 6 * fast.STABLE_THETA["rk6"]
     plan = fast.step_plan(g, car, dx, tail_s=0.1, max_speed=V)
     o = jax.jit(lambda: fast.run_fast(g, car, V, tail_s=0.1, plan=plan))()
-    ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.1),
-                      solver=mj.SolverConfig(rtol=1e-11, atol=1e-15, n_save=2001))
-    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
+    # dopri8 at 1e-10: its peaks within 8.5e-14 of dopri8 at rtol 1e-13, atol 1e-17 (measured;
+    # tsit5 at 1e-11 within 4e-15, at four times the cost of the run)
+    ref = _adaptive(g, car, V, mj.SolverConfig(method="dopri8", rtol=1e-10, atol=1e-14, n_save=2001),
+                    tail_s=plan.tail_duration(V, 0.1), metrics=False)
+    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref["max_deflection"]) - 1)
     assert np.all(rel < 1e-6), rel
     with pytest.raises(ValueError, match="engine.dx gives"):
         fast.build_maps(g, car, V, tail_s=0.1, plan=plan, method="rk6")
@@ -173,14 +196,17 @@ def test_rough_periodic_profile_matches_diffrax(paper, psd):
     g, car = paper
     plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
     n_fft = 4096
-    prof = periodic_profile(jax.random.PRNGKey(7), psd, n_fft * plan.uniform_h)
+    prof = jax.jit(lambda k: periodic_profile(k, psd, n_fft * plan.uniform_h))(jax.random.PRNGKey(7))
     maps = jax.jit(lambda: fast.build_maps(g, car, V, plan=plan))()
     o = jax.jit(fast.run_maps)(maps, prof)
-    ref = mj.simulate(g, car, V, irregularity=prof, tail_s=plan.tail_duration(V, 0.5),
-                      solver=mj.SolverConfig(rtol=1e-12, atol=1e-16, n_save=20001))
-    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
+    # dopri8 at 1e-10 over the profile's 2048 harmonics: its peaks within 3.3e-12 and its ride
+    # index within 1.4e-12 of dopri8 at rtol 1e-13, atol 1e-17 (measured; tsit5 at rtol 1e-12
+    # within 1.4e-14, with 18 times the steps: 48785 against 2726)
+    ref = _adaptive(g, car, V, mj.SolverConfig(method="dopri8", rtol=1e-10, atol=1e-14, n_save=20001),
+                    irregularity=prof, tail_s=plan.tail_duration(V, 0.5))
+    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref["max_deflection"]) - 1)
     assert np.all(rel < 1e-6), rel
-    assert abs(float(o["ride_index"]) / float(mj.ride_index(ref)) - 1) < 1e-5
+    assert abs(float(o["ride_index"]) / float(ref["ride_index"]) - 1) < 1e-5
     # the FFT path equals evaluating the same function at every node
     cos = CosineSum(jnp.hypot(prof.coef_re, prof.coef_im), jnp.asarray(prof.wavenumbers()),
                     jnp.arctan2(prof.coef_im, prof.coef_re))
@@ -193,7 +219,7 @@ def test_rough_periodic_profile_matches_diffrax(paper, psd):
         np.testing.assert_allclose(np.asarray(os_[k][1]), np.asarray(o0[k]), rtol=1e-12, err_msg=k)
     # a batch laid out batch-last equals the runs one by one
     keys = jax.random.split(jax.random.PRNGKey(1), 3)
-    profs = jax.vmap(lambda k: periodic_profile(k, psd, n_fft * plan.uniform_h))(keys)
+    profs = jax.jit(jax.vmap(lambda k: periodic_profile(k, psd, n_fft * plan.uniform_h)))(keys)
     ob = jax.jit(fast.run_batch)(maps, profs)
     for i in range(3):
         oi = jax.jit(fast.run_maps)(maps, jax.tree_util.tree_map(lambda a: a[i], profs))
@@ -201,22 +227,41 @@ def test_rough_periodic_profile_matches_diffrax(paper, psd):
         assert abs(float(ob["ride_index"][i]) / float(oi["ride_index"]) - 1) < 1e-13
 
 
-@pytest.mark.parametrize("method, dxs", [("rk6", (0.2, 0.1, 0.05)), ("gl6", (1.6, 0.8, 0.4))])
-def test_convergence_order_of_the_histories(paper, method, dxs):
+HISTORY_DXS = {"rk6": (0.2, 0.1, 0.05), "gl6": (1.6, 0.8, 0.4)}
+
+
+@pytest.fixture(scope="module")
+def history_ref(paper):
+    """The tight adaptive solution (4 modes, tail 0) at every node of all six plans of
+    the histories' convergence test: the plans are uniform (h = 68.112 m / K with
+    K = 341, 682, 1364 and 44, 88, 176), so the instants ``linspace(0, 1, lcm(K) + 1) t₁``
+    hold every node of each, at a stride of lcm(K)/K. The solver's steps do not depend on
+    the saved instants: at one plan's nodes this run equals a run saved at those nodes
+    alone within 6.1e-18 m (measured; the smallest error the test measures is 3.8e-15 m)."""
+    g, car = mj.paper_guideway(n_spans=2, n_modes=4), paper[1]
+    K = [fast.step_plan(g, car, dx, tail_s=0.0).x.size - 1 for dxs in HISTORY_DXS.values() for dx in dxs]
+    n = math.lcm(*K) + 1
+    ref = _adaptive(g, car, V, mj.SolverConfig(method="dopri8", rtol=1e-13, atol=1e-17, n_save=n), tail_s=0.0,
+                    metrics=False)
+    return g, np.asarray(ref["t"]), np.asarray(ref["deflection"])
+
+
+@pytest.mark.parametrize("method, dxs", list(HISTORY_DXS.items()))
+def test_convergence_order_of_the_histories(paper, history_ref, method, dxs):
     """Deflection histories at the step nodes against the adaptive solver at the same
     instants (tail 0): sixth-order errors fall by more than 2⁵ per halving (the
     Gauss method on steps 8 times longer: it is that much more accurate)."""
-    g = mj.paper_guideway(n_spans=2, n_modes=4)
+    g, t_ref, w_ref = history_ref
     car = paper[1]
     errs = []
     for dx in dxs:
         plan = fast.step_plan(g, car, dx, tail_s=0.0)
         o = jax.jit(lambda plan=plan: fast.run_fast(g, car, V, tail_s=0.0, plan=plan, histories=True,
                                                       method=method))()
-        ref = mj.simulate(g, car, V, tail_s=0.0, solver=mj.SolverConfig(method="dopri8", rtol=1e-13, atol=1e-17,
-                                                                          n_save=plan.x.size))
-        assert np.allclose(np.asarray(o["t"]), np.asarray(ref.t), rtol=1e-12, atol=1e-14)
-        errs.append(float(np.max(np.abs(np.asarray(o["deflection"]) - np.asarray(ref.deflection)))))
+        stride, rest = divmod(t_ref.size - 1, plan.x.size - 1)
+        assert rest == 0
+        assert np.allclose(np.asarray(o["t"]), t_ref[::stride], rtol=1e-12, atol=1e-14)
+        errs.append(float(np.max(np.abs(np.asarray(o["deflection"]) - w_ref[::stride]))))
     rates = np.log2(np.asarray(errs[:-1]) / np.asarray(errs[1:]))
     assert np.all(rates > 5.0), (errs, rates)
 
@@ -237,12 +282,12 @@ def test_other_models_match_diffrax(case):
     prof = CosineSum(jnp.array([1e-3, 4e-4]), jnp.array([0.31, 1.7]), jnp.array([0.2, 1.1]))
     irr = None if case == "moving-forces" else prof
     plan = fast.step_plan(g, veh, dx, tail_s=tail, max_speed=speed)
-    ref = mj.simulate(g, veh, speed, irregularity=irr, tail_s=plan.tail_duration(speed, tail), solver=TIGHT)
+    ref = _adaptive(g, veh, speed, TIGHT, irregularity=irr, tail_s=plan.tail_duration(speed, tail))
     o = jax.jit(lambda: fast.run_fast(g, veh, speed, irr, tail_s=tail, plan=plan))()
-    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1)
+    rel = np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref["max_deflection"]) - 1)
     assert np.all(rel < 1e-6), rel
     if case != "moving-forces":
-        assert abs(float(o["ride_index"]) / float(mj.ride_index(ref)) - 1) < 1e-5
+        assert abs(float(o["ride_index"]) / float(ref["ride_index"]) - 1) < 1e-5
     else:
         assert "ride_index" not in o
 
@@ -272,10 +317,10 @@ def test_partial_gap_rate_matches_diffrax():
     paper's partial gap rate: it agrees with the adaptive solver there too."""
     g, car = mj.paper_guideway(n_spans=2, n_modes=10), mj.paper_car(gap_rate="partial")
     plan = fast.step_plan(g, car, 0.05, tail_s=0.5, max_speed=V)
-    ref = mj.simulate(g, car, V, tail_s=plan.tail_duration(V, 0.5), solver=TIGHT)
+    ref = _adaptive(g, car, V, TIGHT, tail_s=plan.tail_duration(V, 0.5))
     o = jax.jit(lambda: fast.run_fast(g, car, V, plan=plan))()
-    assert np.all(np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref.max_deflection()) - 1) < 1e-6)
-    assert abs(float(o["ride_index"]) / float(mj.ride_index(ref)) - 1) < 5e-6
+    assert np.all(np.abs(np.asarray(o["max_deflection_m"]) / np.asarray(ref["max_deflection"]) - 1) < 1e-6)
+    assert abs(float(o["ride_index"]) / float(ref["ride_index"]) - 1) < 5e-6
 
 
 # --- one output path, linear vehicles only ---------------------------------------------
@@ -301,8 +346,7 @@ def test_both_engines_return_the_registry_keys():
     g, veh, V = mj.yang_yau_case(n_modes=4)
     plan = fast.step_plan(g, veh, 0.1, tail_s=0.1, max_speed=V)
     o = jax.jit(lambda: fast.run_fast(g, veh, V, tail_s=0.1, plan=plan))()
-    ref = mj.simulate(g, veh, V, tail_s=plan.tail_duration(V, 0.1), solver=mj.SolverConfig(n_save=2001))
-    m = mj.ride_metrics(ref)
+    m = _adaptive(g, veh, V, mj.SolverConfig(n_save=2001), tail_s=plan.tail_duration(V, 0.1))["metrics"]
     ride = set(METRICS) - {"max_deflection_m", "static_deflection_m", "daf"}
     assert set(m) == ride | set(ALIASES)
     assert set(o) == set(METRICS) | {"pitch_accel_rms", "n_steps", "success"}

@@ -35,16 +35,23 @@ def eqx_replace(car, **fields):
     return eqx.tree_at(lambda c: c.levitation, car, law)
 
 
+def _with_metrics(r):
+    return r, mj.ride_metrics(r)
+
+
 def _aligned_runs(g, car, V):
     """A fixed-step run and an adaptive run saved at the same instants (a uniform plan:
-    every step ``h/V``, the tail a whole number of steps)."""
+    every step ``h/V``, the tail a whole number of steps), each with its ride metrics."""
     plan0 = fixed_step_plan(g, car, V, tail_s=0.0, wavelength_min=4.0)
     tail = 40 * plan0.uniform_h / V
     plan = fixed_step_plan(g, car, V, tail_s=tail, wavelength_min=4.0)
-    r = jax.jit(lambda: run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=tail))()
-    ra = mj.simulate(g, car, V, irregularity=PROFILE, tail_s=tail,
-                     solver=mj.SolverConfig(rtol=1e-10, atol=1e-12, n_save=plan.n_steps + 1))
-    np.testing.assert_allclose(r.t, ra.t, rtol=1e-12, atol=1e-12)
+    r = jax.jit(lambda: _with_metrics(run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=tail)))()
+    # each run and its metrics compiled as one program (op by op an adaptive run takes twice
+    # the CPU time); under jax.jit the solver does not raise, so its success flag is checked here
+    solver = mj.SolverConfig(rtol=1e-10, atol=1e-12, n_save=plan.n_steps + 1)
+    ra = jax.jit(lambda: _with_metrics(mj.simulate(g, car, V, irregularity=PROFILE, tail_s=tail, solver=solver)))()
+    assert bool(ra[0].success)
+    np.testing.assert_allclose(r[0].t, ra[0].t, rtol=1e-12, atol=1e-12)
     return r, ra
 
 
@@ -57,7 +64,7 @@ def test_fixed_step_equals_the_adaptive_solver_for_the_magnet():
     value before, the adaptive one after: those instants are left out."""
     g = mj.paper_guideway(n_modes=6)
     car = _ems_car()
-    r, ra = _aligned_runs(g, car, 120.0)
+    (r, m), (ra, ma) = _aligned_runs(g, car, 120.0)
     assert bool(r.success)
     jumps = np.asarray(mj.CoupledSystem(g, car, 120.0).jump_times())
     keep = np.min(np.abs(np.asarray(r.t)[:, None] - jumps[None]), 1) > 1e-9
@@ -67,7 +74,6 @@ def test_fixed_step_equals_the_adaptive_solver_for_the_magnet():
                        ("current", r.levitation["current"], ra.levitation["current"])):
         err = float(np.max(np.abs(np.asarray(a) - np.asarray(b))[keep]) / np.max(np.abs(np.asarray(b))))
         assert err < 1e-4, (name, err)
-    m, ma = mj.ride_metrics(r), mj.ride_metrics(ra)
     for k in ("car_body_accel_rms_m_s2", "car_body_accel_peak_m_s2", "frame_accel_rms_m_s2", "ride_index"):
         np.testing.assert_allclose(m[k], ma[k], rtol=1e-4, err_msg=k)
 
@@ -79,15 +85,15 @@ def test_fixed_step_linear_car_equals_the_linear_engine():
     car = mj.paper_car()
     V = 120.0
     plan = fixed_step_plan(g, car, V, tail_s=0.2, wavelength_min=4.0)
-    r = run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.2)
-    fast = run_maps(build_maps(g, car, V, tail_s=0.2, plan=plan), PROFILE, histories=True)
+    # each engine's run compiled as one program (op by op: three times the CPU time)
+    r, m = jax.jit(lambda: _with_metrics(run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.2)))()
+    fast = jax.jit(lambda: run_maps(build_maps(g, car, V, tail_s=0.2, plan=plan), PROFILE, histories=True))()
     # the same instants; the deflection histories agree to 1e-5 of their peak (2.2e-6
     # measured: RK4's error at the default step against the sixth-order gl6)
     np.testing.assert_allclose(r.t, fast["t"], rtol=1e-12)
     err = np.max(np.abs(np.asarray(r.deflection) - np.asarray(fast["deflection"])))
     assert err < 1e-5 * float(np.max(np.abs(fast["deflection"])))
-    np.testing.assert_allclose(mj.ride_metrics(r)["car_body_accel_rms_m_s2"], fast["car_body_accel_rms_m_s2"],
-                               rtol=1e-5)
+    np.testing.assert_allclose(m["car_body_accel_rms_m_s2"], fast["car_body_accel_rms_m_s2"], rtol=1e-5)
 
 
 def test_fourth_order_convergence():
@@ -100,7 +106,8 @@ def test_fourth_order_convergence():
 
     def final(dx):
         plan = fixed_step_plan(g, car, V, tail_s=0.0, dx=dx)
-        return np.asarray(run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.0).Y[-1]), plan.uniform_h
+        y = jax.jit(lambda: run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.0).Y[-1])()
+        return np.asarray(y), plan.uniform_h
 
     ref, _ = final(0.0125)
     (a, ha), (b, hb) = final(0.05), final(0.025)
@@ -149,5 +156,5 @@ def test_a_contact_stops_the_run_and_holds_its_state():
         return jnp.min(run_fixed_step(g, car, V, PROFILE, plan=plan, tail_s=0.2).levitation["gap"])
 
     kp = float(touch.levitation.gap_gain)
-    d = jax.grad(low)(kp)
+    d = jax.jit(jax.grad(low))(kp)
     assert np.isfinite(float(d)) and float(d) != 0.0

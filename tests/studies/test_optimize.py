@@ -21,6 +21,7 @@ import pytest
 
 import maglev_jax as mj
 from maglev_jax import cli
+from maglev_jax.solvers.fast import lapack_threads
 from maglev_jax.studies.optimize import (
     SUSPENSION_PARAMETERS,
     SuspensionDesign,
@@ -41,6 +42,20 @@ from maglev_jax.model.presets import TABLE4_BOUNDS, TABLE5_INITIAL
 # the module fixtures are computed once: the whole module runs on one pytest-xdist worker
 pytestmark = pytest.mark.xdist_group("studies_test_optimize")
 
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_lapack_thread():
+    """One OpenBLAS thread for the module, as the fast engine's studies run
+    (:func:`~maglev_jax.solvers.fast.lapack_threads`): the step maps' small LAPACK
+    solves gain nothing from more, and on a loaded machine the idle threads' waiting
+    multiplies the CPU time of every evaluation (measured on the loaded 2-core machine:
+    the pattern search of ``pattern_run``, 376 evaluations, 46 to 88 s of CPU with the
+    default threads, 4.7 to 4.9 s with one, the same optimum)."""
+    jnp.linalg.solve(jnp.eye(2), jnp.ones(2)).block_until_ready()  # loads XLA's LAPACK (scipy's OpenBLAS)
+    with lapack_threads(1):
+        yield
+
+
 FAST = {"guideway": {"n_modes": 4}, "simulation": {"tail_s": 0.1, "n_save": 201, "rtol": 1e-7, "atol": 1e-10}}
 FIXED = mj.SolverConfig(dt=1e-3, n_save=201)
 CLI_KEYS = {"method", "objective_initial", "objective_final", "params_initial", "params_final", "percent_change",
@@ -56,6 +71,14 @@ def fast_config(**extra):
 
 def rough_config():
     return fast_config(roughness={"model": "power-law", "wavelength_min": 2.0, "wavelength_max": 50.0})
+
+
+@eqx.filter_jit
+def simulate_jit(guideway, car, speed, tail_s, irregularity, solver):
+    """:func:`maglev_jax.simulate` compiled once for every reference run of the same
+    structure in this module (speed and tail traced); cheaper than an eager run, whose
+    segment scan and dozens of small operations compile one by one."""
+    return mj.simulate(guideway, car, speed, irregularity=irregularity, tail_s=tail_s, solver=solver)
 
 
 def central_difference(f, x, rel=1e-4):
@@ -110,14 +133,17 @@ def test_objective_gradient_matches_central_differences(case):
     space = SuspensionDesign()
     # an interior point away from the initial one (all four terms active for the penalties)
     x = np.array([3.1e7, 5.9e5, 1.9e5, 2.3e4])
-    t = design_terms(obj, space, jnp.asarray(x))
-    assert bool(t["success"])
-    if "penalties" in case:
-        assert float(t["air_gap_peak"]) > 1.0e-3 and float(t["max_deflection"]) > 6.5e-3
-        assert float(t["objective"]) > float(t["ride_index"]) + 5.0 * float(t["air_gap_peak"])
     f, g = value_and_grad_design(obj, space, jnp.asarray(x))
     f, g = float(f), np.asarray(g)
-    fd = central_difference(lambda y: float(evaluate_design(obj, space, jnp.asarray(y))), x)
+    assert np.isfinite(f)  # the runs succeeded (J is NaN where one failed)
+    if "penalties" in case:
+        t = design_terms(obj, space, jnp.asarray(x))
+        assert bool(t["success"]) and f == pytest.approx(float(t["objective"]), rel=1e-13)
+        assert float(t["air_gap_peak"]) > 1.0e-3 and float(t["max_deflection"]) > 6.5e-3
+        assert float(t["objective"]) > float(t["ride_index"]) + 5.0 * float(t["air_gap_peak"])
+    # J at the difference points from the program compiled above (its value is evaluate_design's J:
+    # the same runs and formula, RideObjective.value): one program per case instead of two
+    fd = central_difference(lambda y: float(value_and_grad_design(obj, space, jnp.asarray(y))[0]), x)
     # elasticities (x/f) df/dx agree to 1e-4 absolute: the FD truncation error is O(rel^2)
     np.testing.assert_allclose(g * x / f, fd * x / f, rtol=0, atol=1e-4)
     assert np.max(np.abs(g * x / f)) > 0.05  # the objective does depend on the suspension
@@ -258,7 +284,7 @@ def test_params_final_resimulated_gives_objective_final(gradient_run, tmp_path):
     path.write_text(r.config_final().to_toml())
     cfg = mj.load_config(path)
     g, car = cfg.build()
-    resp2 = mj.simulate(g, car, cfg.speed, tail_s=cfg.tail_s, solver=cfg.solver())
+    resp2 = simulate_jit(g, car, jnp.asarray(cfg.speed), jnp.asarray(cfg.tail_s), None, cfg.solver())
     assert float(mj.ride_index(resp2)) == pytest.approx(float(mj.ride_index(resp)), rel=1e-12)
     r0 = resimulate(r, "initial")
     red = response_reductions(r0, resp)
@@ -286,10 +312,13 @@ def test_rough_objective_is_deterministic_and_uses_realization_0():
     one = objective_from_config(cfg, "rough", realizations=1, seed=5, solver=FIXED, engine="diffrax")
     space = SuspensionDesign()
     x = jnp.asarray(space.vector(mj.paper_suspension()))
-    assert float(evaluate_design(a, space, x)) == float(evaluate_design(b, space, x))
+    # J and its gradient of both (the program of test_objective_gradient_matches_central_differences[rough K=2])
+    (fa, ga), (fb, gb) = value_and_grad_design(a, space, x), value_and_grad_design(b, space, x)
+    assert float(fa) == float(fb) and np.isfinite(float(fa))
+    np.testing.assert_array_equal(np.asarray(ga), np.asarray(gb))
     g, car = cfg.build()
     prof = cfg.profile_generator()(jax.random.fold_in(jax.random.PRNGKey(5), 0))
-    resp = mj.simulate(g, car, cfg.speed, irregularity=prof, tail_s=cfg.tail_s, solver=FIXED)
+    resp = simulate_jit(g, car, jnp.asarray(cfg.speed), jnp.asarray(cfg.tail_s), prof, FIXED)
     assert float(evaluate_design(one, space, x)) == pytest.approx(float(mj.ride_index(resp)), rel=1e-12)
     with pytest.raises(ValueError, match="roughness.model"):
         objective_from_config(fast_config(roughness={"model": "smooth"}), "rough")
@@ -315,15 +344,11 @@ def test_sensitivities_match_finite_differences():
     rows = sensitivities(cfg, names, solver=FIXED)
     assert [r["parameter"] for r in rows] == names
 
-    @eqx.filter_jit
-    def run(g, car, speed):
-        r = mj.simulate(g, car, speed, tail_s=cfg.tail_s, solver=FIXED)
-        return mj.ride_index(r), jnp.max(r.daf())
-
     def outputs(**kw):
         c = cfg.with_overrides(**kw)
         g, car = c.build()
-        return tuple(float(v) for v in run(g, car, jnp.asarray(c.speed)))
+        r = simulate_jit(g, car, jnp.asarray(c.speed), jnp.asarray(c.tail_s), None, FIXED)
+        return float(mj.ride_index(r)), float(jnp.max(r.daf()))
 
     keys = {"suspension.cs": "suspension__cs", "guideway.elastic_modulus": "guideway__elastic_modulus",
             "simulation.speed": "simulation__speed"}
@@ -414,18 +439,20 @@ def test_objective_metrics_and_window_are_those_of_the_response():
     g, car = cfg.build()
     space = SuspensionDesign()
     x = jnp.asarray(space.vector(car.suspension))
+    # the fixed step of the module's other smooth runs (the response and the objective share it, so the
+    # comparison is as exact as with any solver; the references' program is the sensitivities test's)
+    want = {}
     for tail in (0.1, 0.0):
-        r = mj.simulate(g, car, cfg.speed, tail_s=tail, solver=cfg.solver())
+        r = simulate_jit(g, car, jnp.asarray(cfg.speed), jnp.asarray(tail), None, FIXED)
         ends = np.abs(np.asarray(r.car_end_accel)).reshape(r.t.shape[0], -1)
-        want = {"ride_index": float(mj.ride_index(r)), "car_end_peak": float(ends.max()),
-                "car_end_rms": float(np.max(np.asarray(mj.rms(jnp.asarray(ends), r.t))))}
+        want[tail] = {"ride_index": float(mj.ride_index(r)), "car_end_peak": float(ends.max()),
+                      "car_end_rms": float(np.max(np.asarray(mj.rms(jnp.asarray(ends), r.t))))}
         c = cfg.with_overrides(simulation__tail_s=tail)
-        for metric, value in want.items():
-            obj = objective_from_config(c, "smooth", metric=metric, engine="diffrax")
+        for metric, value in want[tail].items():
+            obj = objective_from_config(c, "smooth", metric=metric, solver=FIXED, engine="diffrax")
             assert float(evaluate_design(obj, space, x)) == pytest.approx(value, rel=1e-10), (metric, tail)
     # the crossing alone is a shorter window: a different ride index
-    assert want["ride_index"] != pytest.approx(float(mj.ride_index(mj.simulate(g, car, cfg.speed, tail_s=0.1,
-                                                                                 solver=cfg.solver()))), rel=1e-3)
+    assert want[0.0]["ride_index"] != pytest.approx(want[0.1]["ride_index"], rel=1e-3)
     with pytest.raises(ValueError, match="metric"):
         objective_from_config(cfg, "smooth", metric="frame_peak")
 

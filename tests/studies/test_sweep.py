@@ -84,44 +84,71 @@ def test_daf_tends_to_one_as_speed_vanishes():
     assert np.all(np.abs(rc["daf"] - 1.0) < 0.02)
 
 
-def test_sweep_equals_single_runs():
+@pytest.fixture(scope="module")
+def paper_single_run():
+    """The paper's car on two spans (4 modes): one compiled single run for every speed."""
     g, car = mj.paper_guideway(2, 4), mj.paper_car()
     solver = mj.SolverConfig(rtol=1e-9, atol=1e-14, n_save=1001)
+    return g, car, solver, jax.jit(lambda V: mj.simulate(g, car, V, solver=solver))
+
+
+def test_sweep_equals_single_runs(paper_single_run):
+    g, car, solver, single = paper_single_run
     r = speed_sweep(g, car, [60.0, 140.0], solver=solver)
     for i, V in enumerate([60.0, 140.0]):
-        one = jax.jit(lambda V: mj.simulate(g, car, V, solver=solver))(V)
+        one = single(V)
         np.testing.assert_allclose(r["max_deflection_m"][i], one.max_deflection(), rtol=1e-9)
         np.testing.assert_allclose(r["daf"][i], one.daf(), rtol=1e-9)
 
 
-@pytest.mark.parametrize("smooth_p", [None, 8.0])
-def test_ride_metric_gradients(smooth_p):
-    """Every ride metric is differentiable: jax.jacrev against central differences in k_s
-    and in the speed."""
+SMOOTH_PS = (None, 8.0)
+
+
+@pytest.fixture(scope="module")
+def ride_metric_derivatives():
+    """``jax.jacrev`` of the ride metrics of both peak kinds (exact, smooth with p = 8)
+    from one run at ``p0 = (k_s, V)``, and the metrics at the central-difference points
+    ``p0 ± h e_i`` (``h = 1e-5 p0_i``), both kinds from each run. The four runs one
+    after the other, not as a vmapped batch: batched, the adaptive steps differ in the
+    last bits (943 and 944 accepted steps swap between the two k_s points), which moves
+    the frame metrics by 5e-12 relative and their central differences by 4e-4 relative,
+    beyond the 1e-4 compared; unbatched, each run is bitwise the one of a program for one
+    peak kind alone."""
     g = mj.paper_guideway(2, 6)
 
     def metrics(p):
         car = mj.paper_car(suspension=mj.paper_suspension(ks=p[0]))
         r = mj.simulate(g, car, p[1], solver=SOLVER)
-        return mj.ride_metrics(r, smooth_p=smooth_p)
+        return {str(sp): mj.ride_metrics(r, smooth_p=sp) for sp in SMOOTH_PS}
 
     # 137.3 m/s rather than 140: near 139.999 m/s a saved instant crosses a frame-entry
     # instant, where the car-body jerk steps, so the sampled RMS has a (tiny) kink there
     p0 = jnp.array([170300.0, 137.3])
     jac = jax.jit(jax.jacrev(metrics))(p0)
+    hs = [1e-5 * float(p0[i]) for i in range(2)]
     f = jax.jit(metrics)
+    at = [f(p0 + jnp.zeros(2).at[i].set(sign * hs[i])) for i in range(2) for sign in (1.0, -1.0)]
+    return jac, hs, at  # at: p0 + h0 e0, p0 - h0 e0, p0 + h1 e1, p0 - h1 e1
+
+
+@pytest.mark.parametrize("smooth_p", SMOOTH_PS)
+def test_ride_metric_gradients(smooth_p, ride_metric_derivatives):
+    """Every ride metric is differentiable: jax.jacrev against central differences in k_s
+    and in the speed."""
+    jac_all, hs, at = ride_metric_derivatives
+    jac = jac_all[str(smooth_p)]
     for i in range(2):
-        h = 1e-5 * float(p0[i])
-        e = jnp.zeros(2).at[i].set(h)
-        up, dn = f(p0 + e), f(p0 - e)
+        h = hs[i]
+        up, dn = at[2 * i][str(smooth_p)], at[2 * i + 1][str(smooth_p)]
         for k in jac:
             fd = (float(up[k]) - float(dn[k])) / (2 * h)
             assert float(jac[k][i]) == pytest.approx(fd, rel=1e-4, abs=1e-12 * abs(float(up[k])) / h), (k, i)
 
 
-def test_smooth_peaks_approach_exact_peaks():
-    g = mj.paper_guideway(2, 4)
-    r = jax.jit(lambda: mj.simulate(g, mj.paper_car(), 150.0))()
+def test_smooth_peaks_approach_exact_peaks(paper_single_run):
+    # the single-run program of test_sweep_equals_single_runs (rtol 1e-9, 1001 saved instants): the
+    # gaps 0.4797, 0.2063, 0.0732 (default solver, 2001 instants: 0.4796, 0.2063, 0.0731)
+    r = paper_single_run[3](150.0)
     exact = mj.ride_metrics(r)
     gaps = [abs(1 - float(mj.ride_metrics(r, smooth_p=p)["car_body_accel_peak"]) / float(exact["car_body_accel_peak"]))
             for p in (4.0, 16.0, 64.0)]
