@@ -16,8 +16,58 @@ import functools
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 
-__all__ = ["concrete_program", "top_level"]
+__all__ = ["concrete_program", "floats_as_arrays", "top_level"]
+
+
+def floats_as_arrays(tree):
+    """Python floats among the leaves of ``tree`` as 0-d arrays of the default float
+    type (integers, bools and every other leaf unchanged).
+
+    Under ``equinox.filter_jit`` a Python float is a static value, compiled into the
+    program, so every new value (a suspension given in floats, say) compiles again;
+    as an array it is an argument, and its type is that of the arrays the presets
+    hold, so both share one program. Integers stay: they may count or index.
+    """
+    dtype = jnp.result_type(float)
+    return jax.tree_util.tree_map(lambda x: jnp.asarray(x, dtype) if isinstance(x, float) else x, tree)
+
+
+def compile_by_structure(program, fallback):
+    """Call ``program`` (an ``equinox.filter_jit`` function) with the Python floats of
+    its arguments as arrays (:func:`floats_as_arrays`); where that trace stops on a
+    concrete-value error (a model that reads one of those numbers in Python), call
+    ``fallback`` with the arguments unchanged, and remember the structure so that the
+    failing trace is not tried again.
+
+    Arguments:
+        program: the compiled function.
+        fallback: what to call instead, with the same arguments.
+
+    Returns:
+        The wrapper ``(*args, **kwargs) -> result``; ``wrapper.needs_values`` is the
+        set of the structures that fell back.
+    """
+    needs_values: set = set()
+
+    def wrapper(*args, **kwargs):
+        converted = floats_as_arrays((args, kwargs))
+        try:
+            key = jax.tree_util.tree_structure(converted)
+            known = key in needs_values
+        except TypeError:  # an unhashable static field: no record kept
+            key, known = None, False
+        if not known:
+            try:
+                return program(*converted[0], **converted[1])
+            except jax.errors.JAXTypeError:
+                if key is not None:
+                    needs_values.add(key)
+        return fallback(*args, **kwargs)
+
+    wrapper.needs_values = needs_values
+    return wrapper
 
 
 def top_level() -> bool:
@@ -43,11 +93,12 @@ def concrete_program(fun):
         The wrapped function; its results are concrete arrays.
     """
     program = eqx.filter_jit(fun)
+    by_structure = compile_by_structure(program, program)
 
     @functools.wraps(fun)
     def wrapper(*args, **kwargs):
         if top_level():
-            return program(*args, **kwargs)
+            return by_structure(*args, **kwargs)
         with jax.ensure_compile_time_eval():
             return fun(*args, **kwargs)
 

@@ -19,11 +19,13 @@ boundaries.
 
 from __future__ import annotations
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .._checks import check_positive, is_concrete
+from .._eval import compile_by_structure
 from .options import SOLVERS, SolverConfig, SolverError, failure_message
 from ..model.coupling import CoupledSystem
 from ..model.guideway import AbstractGuideway
@@ -135,24 +137,56 @@ def simulate(guideway, vehicle, speed, *, irregularity=None, tail_s=0.5, probes=
         ResolutionWarning: the mode count, fixed step or saved instants are too
             coarse for the speed (concrete inputs only; see
             :mod:`maglev_jax.solvers.resolution`).
+
+    On concrete inputs the crossing runs as one compiled program per structure, with
+    the Python floats among the inputs as its arguments: a second call with other
+    numbers (speed, tail, suspension) reuses it (docs/performance.md).
     """
     solver = SolverConfig() if solver is None else solver
     _check_types(guideway, vehicle, irregularity, solver)
     _check_inputs(speed, tail_s, probes, guideway)
-    if is_concrete((guideway, vehicle, speed, tail_s, irregularity)):
+    probes = None if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
+    if is_concrete((guideway, vehicle, speed, tail_s, irregularity, probes)):
         check_resolution(guideway, vehicle, speed, solver=solver, tail_s=tail_s, irregularity=irregularity,
                          stacklevel=2)
+        resp = _run_compiled(guideway, vehicle, speed, irregularity, tail_s, probes, solver)
+        if is_concrete(resp.success) and not bool(resp.success):  # (a tracer inside an outer jax.jit)
+            raise SolverError(failure_message(solver))
+        return resp
+    return _run(guideway, vehicle, speed, irregularity, tail_s, probes, solver)
+
+
+def _run(guideway, vehicle, speed, irregularity, tail_s, probes, solver):
+    """The crossing of :func:`simulate` (inputs checked): MODEL.md section 5's system
+    integrated segment by segment, then the response's outputs."""
     sys = CoupledSystem(guideway, vehicle, speed, irregularity)
-    probes = guideway.midspans() if probes is None else jnp.atleast_1d(jnp.asarray(probes, float))
+    probes = guideway.midspans() if probes is None else probes
     t1 = sys.crossing_time() + tail_s
     ts = jnp.linspace(0.0, 1.0, solver.n_save) * t1
     bounds = jnp.concatenate([jnp.zeros(1), jnp.clip(sys.jump_times(), 0.0, t1), t1[None]])
     states, seg, n_steps, success = _integrate_segments(sys, bounds, ts, solver)
     on = jax.vmap(lambda k: sys.on_guideway(0.5 * (bounds[k] + bounds[k + 1])))(seg)
-    resp = response_from_states(sys, ts, states, on, probes, n_steps, success)
-    if is_concrete(success) and not bool(success):
-        raise SolverError(failure_message(solver))
-    return resp
+    return response_from_states(sys, ts, states, on, probes, n_steps, success)
+
+
+def _run_compiled(guideway, vehicle, speed, irregularity, tail_s, probes, solver):
+    """:func:`_run` on concrete inputs as one compiled program, cached by the inputs'
+    structure, shapes and static fields, with their Python floats (the speed and the
+    tail included) as arguments (:func:`~maglev_jax._eval.compile_by_structure`): a
+    second crossing of the same kinds of guideway, vehicle and profile (another speed,
+    suspension, tail or profile draw) runs the program already compiled, instead of
+    tracing and compiling the segment scan and the outputs operation by operation. A
+    model whose trace needs concrete numbers runs operation by operation."""
+    return _compiled_run(guideway, vehicle, _number(speed), irregularity, _number(tail_s), probes, solver)
+
+
+def _number(x):
+    """A Python number (not a bool) as a float: an argument of the compiled crossing."""
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else x
+
+
+_jitted_run = eqx.filter_jit(_run)
+_compiled_run = compile_by_structure(lambda *a: _jitted_run(*a), _run)
 
 
 def ensure_success(response, solver: SolverConfig | None = None):
