@@ -26,9 +26,10 @@ def outputs(p):
 
 @pytest.fixture(scope="module")
 def grads():
-    peak = jax.jit(jax.grad(lambda p: outputs(p)[0]))(jnp.asarray(P0))
-    ride = jax.jit(jax.grad(lambda p: outputs(p)[1]))(jnp.asarray(P0))
-    return np.asarray(peak), np.asarray(ride)
+    # both outputs' gradients from one reverse-mode program (jacrev: one backward pass per
+    # output, compiled once) rather than two programs compiled for one output each
+    jac = jax.jit(jax.jacrev(lambda p: jnp.stack(outputs(p))))(jnp.asarray(P0))
+    return np.asarray(jac[0]), np.asarray(jac[1])
 
 
 @pytest.fixture(scope="module")
