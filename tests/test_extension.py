@@ -123,8 +123,10 @@ def test_hand_written_linear_law_equals_the_paper_law(paper_run):
     assert _rel(r.deflection, ref.deflection) < 1e-12
     assert _rel(r.car_body_accel, ref.car_body_accel) < 1e-12
     # a linear law from outside also runs in the fast engine and the frequency domain
-    fast = run_fast(g, car, 120.0, tail_s=0.2)
-    fast_ref = run_fast(g, mj.paper_car(), 120.0, tail_s=0.2)
+    # each run compiled as one program (operation by operation the fast engine takes about three times the CPU)
+    fast = jax.jit(lambda: run_fast(g, car, 120.0, tail_s=0.2))()
+    paper = mj.paper_car()  # built outside the trace: its geometry stays concrete
+    fast_ref = jax.jit(lambda: run_fast(g, paper, 120.0, tail_s=0.2))()
     np.testing.assert_allclose(fast["max_deflection_m"], fast_ref["max_deflection_m"], rtol=1e-12)
     w = jnp.linspace(1.0, 80.0, 16)
     np.testing.assert_allclose(mj.body_accel_transfer(car, w, 120.0), mj.body_accel_transfer(mj.paper_car(), w, 120.0),
@@ -178,8 +180,9 @@ def test_toy_guideway_equals_the_one_mode_single_span():
         np.testing.assert_allclose(a.static_deflection, b.static_deflection, rtol=1e-9)
         np.testing.assert_allclose(a.daf(), b.daf(), rtol=1e-7)
     # the fast engine takes the toy guideway too
-    fa = run_fast(toy, mj.paper_car(), 100.0, tail_s=0.2)
-    fb = run_fast(beam, mj.paper_car(), 100.0, tail_s=0.2)
+    paper = mj.paper_car()  # built outside the trace: its geometry stays concrete
+    fa = jax.jit(lambda: run_fast(toy, paper, 100.0, tail_s=0.2))()  # each one compiled program
+    fb = jax.jit(lambda: run_fast(beam, paper, 100.0, tail_s=0.2))()
     np.testing.assert_allclose(fa["max_deflection_m"], fb["max_deflection_m"], rtol=1e-7)
 
 
