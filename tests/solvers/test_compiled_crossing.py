@@ -52,7 +52,8 @@ def test_a_model_that_needs_values_runs_operation_by_operation(monkeypatch):
     """A trace that stops on a concrete-value error (a model reading a number in Python)
     falls back to the operation-by-operation run, with the same result; the structure is
     remembered, so the failing trace is not tried again."""
-    g, car = mj.paper_guideway(2, 4), mj.paper_car()
+    # a light case (one span, two modes, two moving forces): the fallback runs operation by operation
+    g, car = mj.paper_guideway(1, 2), mj.MovingForces([2e5, 2e5], [0.0, 6.0])
     want = mj.simulate(g, car, 110.0, solver=SOLVER)
     tries = []
 
