@@ -19,6 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ...solvers.fast import fast_jit
 from .codesign import CoDesignProblem
 from .codesign_search import CoDesignResult, solve_codesign
 
@@ -64,13 +65,7 @@ def codesign_sensitivities(problem: CoDesignProblem, x, result: CoDesignResult |
         (or ``None``), "d_optimum_d_relaxation" {name: −λ f₀} (or ``None``)}``.
     """
     x = np.asarray(x, float)
-
-    def terms(v):
-        t = problem._terms(v)
-        return jnp.concatenate([t["objective"][None], t["constraints"]])
-
-    val = np.asarray(jax.device_get(jax.jit(terms)(jnp.asarray(x))))
-    jac = np.asarray(jax.device_get(jax.jit(jax.jacrev(terms))(jnp.asarray(x))))
+    jac, val = (np.asarray(a) for a in jax.device_get(_values_and_jacobian(problem)(jnp.asarray(x))))
     names = list(problem.constraint_names)
     f, df = float(val[0]), jac[0]
     out = {"names": problem.design.labels(), "objective": f, "d_objective": df.tolist(),
@@ -83,6 +78,22 @@ def codesign_sensitivities(problem: CoDesignProblem, x, result: CoDesignResult |
         out["multipliers"] = lam
         out["d_optimum_d_relaxation"] = {n: -v * result.objective_initial for n, v in lam.items()}
     return out
+
+
+def _values_and_jacobian(problem: CoDesignProblem):
+    """``x -> (J, v)``: the objective and the constraints ``v = (f, g_1 … g_m)`` at the
+    design ``x`` (physical units) and their Jacobian in ``x``, from one compiled program
+    (the values are the reverse pass's own forward values), made once per problem."""
+    cached = getattr(problem, "_sensitivity_program", None)
+    if cached is None:
+        def values(v):
+            t = problem._terms(v)
+            out = jnp.concatenate([t["objective"][None], t["constraints"]])
+            return out, out
+
+        cached = fast_jit(jax.jacrev(values, has_aux=True))
+        problem._sensitivity_program = cached
+    return cached
 
 
 def codesign_scan(problem: CoDesignProblem, factors: dict, x0=None) -> list:
