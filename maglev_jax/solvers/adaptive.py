@@ -186,6 +186,7 @@ def _number(x):
 
 
 _jitted_run = eqx.filter_jit(_run)
+# _jitted_run looked up at each call (not bound here), so that it can be replaced as one object
 _compiled_run = compile_by_structure(lambda *a: _jitted_run(*a), _run)
 
 
