@@ -21,7 +21,6 @@ import pytest
 
 import maglev_jax as mj
 from maglev_jax import cli
-from maglev_jax.solvers.fast import lapack_threads
 from maglev_jax.studies.optimize import (
     SUSPENSION_PARAMETERS,
     SuspensionDesign,
@@ -41,19 +40,6 @@ from maglev_jax.model.presets import TABLE4_BOUNDS, TABLE5_INITIAL
 
 # the module fixtures are computed once: the whole module runs on one pytest-xdist worker
 pytestmark = pytest.mark.xdist_group("studies_test_optimize")
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_lapack_thread():
-    """One OpenBLAS thread for the module, as the fast engine's studies run
-    (:func:`~maglev_jax.solvers.fast.lapack_threads`): the step maps' small LAPACK
-    solves gain nothing from more, and on a loaded machine the idle threads' waiting
-    multiplies the CPU time of every evaluation (measured on the loaded 2-core machine:
-    the pattern search of ``pattern_run``, 376 evaluations, 46 to 88 s of CPU with the
-    default threads, 4.7 to 4.9 s with one, the same optimum)."""
-    jnp.linalg.solve(jnp.eye(2), jnp.ones(2)).block_until_ready()  # loads XLA's LAPACK (scipy's OpenBLAS)
-    with lapack_threads(1):
-        yield
 
 
 FAST = {"guideway": {"n_modes": 4}, "simulation": {"tail_s": 0.1, "n_save": 201, "rtol": 1e-7, "atol": 1e-10}}

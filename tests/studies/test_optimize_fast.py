@@ -21,7 +21,7 @@ from maglev_jax import cli
 from maglev_jax.model.irregularity import PeriodicProfile, periodic_profile
 from maglev_jax.model.levitation import NonlinearVehicleError
 from maglev_jax.model.profiles import realization_key
-from maglev_jax.solvers.fast import lapack_threads, run_fast
+from maglev_jax.solvers.fast import run_fast
 from maglev_jax.studies.optimize import (
     SuspensionDesign,
     design_terms,
@@ -35,16 +35,6 @@ from maglev_jax.studies.optimize import (
 # the module fixtures are computed once: the whole module runs on one pytest-xdist worker
 pytestmark = pytest.mark.xdist_group("studies_test_optimize_fast")
 
-
-@pytest.fixture(scope="module", autouse=True)
-def _one_lapack_thread():
-    """One OpenBLAS thread for the module, as the fast engine's studies run
-    (:func:`~maglev_jax.solvers.fast.lapack_threads`): the step maps' small LAPACK
-    solves gain nothing from more, and on a loaded machine the idle threads' waiting
-    multiplies the CPU time of every evaluation."""
-    jnp.linalg.solve(jnp.eye(2), jnp.ones(2)).block_until_ready()  # loads XLA's LAPACK (scipy's OpenBLAS)
-    with lapack_threads(1):
-        yield
 
 SMALL = {"guideway": {"n_modes": 4}, "simulation": {"tail_s": 0.1, "n_save": 2001}}
 ROUGH = {"model": "power-law", "wavelength_min": 2.0, "wavelength_max": 50.0}
