@@ -8,15 +8,19 @@ session is loaded, not compiled again, wherever else it is needed. It starts emp
 every session (nothing carries over between runs of the suite) and is removed at the
 end. ``MAGLEV_JAX_TEST_CACHE=off`` runs the suite without it.
 
-XLA's CPU options of the fast sweep's and the co-design's programs
-(:data:`maglev_jax.solvers.fast.CPU_OPTIONS`: no fusion emitters, LLVM optimisation
-level 1) for every program of the session, through ``XLA_FLAGS`` (inherited by the
-subprocesses too): the suite's programs are many and short-lived, and these options
-compile them faster with the same results. Measured on the 2-core machine (CPU time,
-one process): ``tests/solvers/test_convergence.py`` with ``tests/model/test_vehicle.py``
-83.6 → 64.8 s, ``tests/studies/test_optimize_fast.py`` with
-``tests/studies/test_montecarlo.py`` 275.4 → 197.9 s. ``MAGLEV_JAX_TEST_XLA=default``
-runs the suite with XLA's defaults.
+XLA's CPU options for every program of the session, through ``XLA_FLAGS`` (inherited by
+the subprocesses too): no fusion emitters, LLVM optimisation level 0. The suite's
+programs are many and short-lived, so their compilation, not their run, is what the
+suite waits for; level 0 compiles them faster and runs them slower (the paper car's
+adaptive gradient: run 0.22 -> 0.33 s), with results equal to the tests' tolerances.
+The fast engine's programs keep the library's own options
+(:data:`maglev_jax.solvers.fast.CPU_OPTIONS`, level 1, set per program), and so do the
+few run-heavy programs that a test compiles itself (``compiler_options=`` of their
+``jax.jit``). Measured on the 2-core machine, the whole suite on two workers, the same
+day: 946.7 s with level 1 for every program, 843.5 s with level 0. Before, level 1 for
+every program (:data:`~maglev_jax.solvers.fast.CPU_OPTIONS`): ``tests/solvers/test_convergence.py``
+with ``tests/model/test_vehicle.py`` 83.6 → 64.8 s CPU against XLA's defaults.
+``MAGLEV_JAX_TEST_XLA=default`` runs the suite with XLA's defaults.
 
 One OpenBLAS thread per process (``OPENBLAS_NUM_THREADS=1``, inherited by the
 subprocesses; the libraries already loaded are set too): the suite's processes fill
@@ -37,7 +41,7 @@ if os.environ.get("MAGLEV_JAX_TEST_CACHE", "") != "off" and "JAX_COMPILATION_CAC
     atexit.register(shutil.rmtree, _dir, ignore_errors=True)  # by the process that made it
 
 if os.environ.get("MAGLEV_JAX_TEST_XLA", "") != "default":
-    _opts = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=1"
+    _opts = "--xla_cpu_use_fusion_emitters=false --xla_backend_optimization_level=0"
     if _opts not in os.environ.get("XLA_FLAGS", ""):
         os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_opts}".strip()
 

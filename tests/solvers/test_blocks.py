@@ -115,8 +115,11 @@ def test_gradient_and_histories_through_blocks():
         return o["ride_index"], o["deflection"]
 
     p0 = jnp.array([170300.0, 21150.0, 140.0])
-    gw, hw = jax.jit(jax.grad(lambda p: ride(p, "whole"), has_aux=True))(p0)
-    gb, hb = jax.jit(jax.grad(lambda p: ride(p, 37), has_aux=True))(p0)
+    # compiled as the library compiles the fast engine's programs (fast_jit's options, whatever the
+    # session's XLA flags): the 1e-12 below is the rounding of the two block structures under them
+    opts = fast.compiler_options()
+    gw, hw = jax.jit(jax.grad(lambda p: ride(p, "whole"), has_aux=True), compiler_options=opts)(p0)
+    gb, hb = jax.jit(jax.grad(lambda p: ride(p, 37), has_aux=True), compiler_options=opts)(p0)
     assert np.all(np.abs(np.asarray(gb) / np.asarray(gw) - 1) < 1e-10), (gw, gb)
     assert np.all(np.isfinite(np.asarray(gw))) and np.all(np.asarray(gw) != 0)
     assert hb.shape == (plan.n_steps + 1, 2) and _worst({"h": hw}, {"h": hb}) <= 1e-12

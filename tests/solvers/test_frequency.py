@@ -7,6 +7,7 @@ import pytest
 import scipy.signal
 
 import maglev_jax as mj
+from maglev_jax.solvers import fast
 from maglev_jax.solvers.frequency import body_accel_psd, body_accel_rms, body_accel_transfer
 from maglev_jax.model.profiles import ProfileGenerator
 
@@ -35,8 +36,11 @@ def rough_runs():
     # PSD over 48 realizations tests the transfer function to a few per cent
     gen = ProfileGenerator.covering(psd, g, car, V, 0.0, amplitudes="fixed")
     solver = mj.SolverConfig(rtol=1e-7, atol=1e-11, n_save=5001)
+    # 48 runs of 9.9 s: their run, not the compilation, dominates, so the program is compiled with
+    # the fast engine's XLA options (LLVM level 1), not the session's level 0 (25 s instead of 60 s)
     run = jax.jit(jax.vmap(lambda k: mj.simulate(g, car, V, irregularity=gen(k), tail_s=0.0,
-                                                 solver=solver).car_body_accel[:, 0]))
+                                                 solver=solver).car_body_accel[:, 0]),
+                  compiler_options=fast.compiler_options())
     keys = jax.vmap(lambda r: jax.random.fold_in(jax.random.PRNGKey(3), r))(jnp.arange(48))
     acc = np.asarray(run(keys))
     t1 = float(mj.window(g, car, V, 0.0))

@@ -37,7 +37,11 @@ def test_fast_sweep_matches_the_adaptive_solver(paper_pair):
     assert np.all(fast["success"]) and np.all(tight["success"])
     np.testing.assert_allclose(fast["daf"], tight["daf"], rtol=0, atol=1e-5)
     np.testing.assert_allclose(fast["max_deflection_m"], tight["max_deflection_m"], rtol=1e-5)
-    np.testing.assert_array_equal(fast["static_deflection_m"], tight["static_deflection_m"])
+    # the same static envelope (grid, probes, weights) in both engines: equal to the last bits. Their
+    # programs are compiled with different XLA options in the test session (the fast engine's own,
+    # LLVM level 1; the session's level 0), which round differently (3e-15 relative measured); another
+    # grid of the envelope (2003 positions instead of 2001) changes it by 1.5e-9
+    np.testing.assert_allclose(fast["static_deflection_m"], tight["static_deflection_m"], rtol=1e-13, atol=0)
     np.testing.assert_allclose(fast["car_body_accel_peak_g"], tight["car_body_accel_peak_g"], rtol=1e-2)
 
 
