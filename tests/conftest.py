@@ -17,9 +17,9 @@ The fast engine's programs keep the library's own options
 (:data:`maglev_jax.solvers.fast.CPU_OPTIONS`, level 1, set per program), and so do the
 few run-heavy programs that a test compiles itself (``compiler_options=`` of their
 ``jax.jit``). Measured on the 2-core machine, the whole suite on two workers, the same
-day: 946.7 s with level 1 for every program, 843.5 s with level 0. Before, level 1 for
-every program (:data:`~maglev_jax.solvers.fast.CPU_OPTIONS`): ``tests/solvers/test_convergence.py``
-with ``tests/model/test_vehicle.py`` 83.6 → 64.8 s CPU against XLA's defaults.
+day: 946.7 s with level 1 for every program, 843.5 s with level 0 (level 1 against XLA's
+defaults had taken ``tests/solvers/test_convergence.py`` with ``tests/model/test_vehicle.py``
+from 83.6 to 64.8 s CPU).
 ``MAGLEV_JAX_TEST_XLA=default`` runs the suite with XLA's defaults.
 
 One OpenBLAS thread per process (``OPENBLAS_NUM_THREADS=1``, inherited by the
